@@ -1,0 +1,243 @@
+"""The `lowpoly` command line: a thin layer that parses flags and calls the public Python functions.
+
+Bad input of any kind prints one line on stderr and exits with status 2; no partial output file is left.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import textwrap
+
+from .errors import InputError
+
+EPILOG_STYLIZE = """\
+examples:
+  lowpoly stylize example:astronaut -o astronaut.svg
+  lowpoly stylize photo.jpg -o art.svg -o art.png --faces 512 --palette borkfest
+  lowpoly stylize photo.jpg -o art.svg --palette '#202215,#ca5a2e,#dfd785' --colors softmax
+  lowpoly stylize photo.jpg -o art.json --palette auto:16 --seed 3 --size 1024
+"""
+
+EPILOG_INFO = """\
+examples:
+  lowpoly info art.svg
+  lowpoly info art.json
+"""
+
+EPILOG_PALETTES = """\
+examples:
+  lowpoly palettes
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error on one line (no usage block), exit status 2."""
+
+    def error(self, message):
+        sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        sys.exit(2)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    return v
+
+
+def _method_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
+    """Add every registered method's options; return {dest: [method names]}."""
+    from .methods import METHODS
+
+    owners: dict[str, list[str]] = {}
+    seen: set[str] = set()
+    for m in METHODS.values():
+        group = parser.add_argument_group(f"options of --method {m.name}")
+        for o in m.options:
+            owners.setdefault(o.dest, []).append(m.name)
+            if o.flag in seen:
+                continue
+            seen.add(o.flag)
+            kw = dict(dest=o.dest, default=None, help=f"{o.help} (default: {o.default})")
+            if o.action:
+                kw["action"] = o.action
+            else:
+                kw.update(type=o.type, metavar=o.metavar, choices=o.choices)
+            group.add_argument(o.flag, **kw)
+    return owners
+
+
+def _add_stylize(sub) -> None:
+    from .color.faces import MODES, STATS
+    from .methods import METHODS
+
+    p = sub.add_parser(
+        "stylize",
+        help="turn an image into low-poly art (SVG, PNG or JSON)",
+        description="Turn an image into a valid low-poly mesh with exactly --faces triangles.",
+        epilog=EPILOG_STYLIZE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("input", help="image file (JPEG, PNG, TIFF, ...) or example:NAME (astronaut, chelsea, coffee, "
+                   "rocket, camera)")
+    p.add_argument("-o", "--output", action="append", required=True, metavar="OUT",
+                   help="output file; its extension picks the format (.svg .png .json); repeat for several")
+    p.add_argument("--method", default="delaunay",
+                   help="; ".join(f"{m.name}: {m.summary}" for m in METHODS.values()) + " (default: delaunay)")
+    p.add_argument("--faces", type=_positive_int, default=None, metavar="F", help="exact triangle count (default 512)")
+    p.add_argument("--palette", default=None, metavar="P",
+                   help="built-in name (see `lowpoly palettes`), hex list '#rrggbb,...', a .hex/.gpl/.json file, "
+                   "or auto:K (k-means); default: the image's own colors")
+    p.add_argument("--colors", choices=MODES, default=None,
+                   help="argmax: exact palette colors; softmax: palette mixes; mean: no palette "
+                   "(default: argmax with a palette, else mean)")
+    p.add_argument("--stat", choices=STATS, default=None,
+                   help="how a face reads its color: mean, or the 40-60%% lightness band (default: per method)")
+    p.add_argument("--seed", type=_positive_int, default=0, help="random seed; same seed, same output (default 0)")
+    p.add_argument("--size", type=_positive_int, default=512, metavar="PX",
+                   help="work with the longer side at most PX pixels; output keeps the input's size (default 512)")
+    p.add_argument("--no-seams-fix", dest="seams", action="store_false",
+                   help="SVG: exact geometry only, no same-color strokes (for cutting machines)")
+    p.add_argument("--png-width", type=_positive_int, default=None, metavar="PX", help="PNG output width")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_stylize, owners=_method_flags(p))
+
+
+def _cmd_stylize(args) -> int:
+    from . import export
+    from .methods import get_method
+    from .pipeline import stylize
+
+    outs = args.output
+    for o in outs:
+        export.format_of(o)
+        export.check_writable(o)
+    method = get_method(args.method)
+    mine = {o.dest for o in method.options}
+    options = {}
+    for dest, owners in args.owners.items():
+        value = getattr(args, dest, None)
+        if value is None or value is False:
+            continue
+        if dest not in mine:
+            flag = next(o.flag for m in owners for o in get_method(m).options if o.dest == dest)
+            raise InputError(f"{flag} is an option of --method {' or '.join(owners)}, not of {args.method}")
+        options[dest] = value
+    faces = args.faces
+    if faces is None and not (method.faces_optional and options):
+        faces = 512
+    progress = not args.quiet and sys.stderr.isatty()
+    mesh = stylize(args.input, method=args.method, faces=faces, palette=args.palette, colors=args.colors,
+                   seed=args.seed, size=args.size, stat=args.stat, progress=progress, **options)
+    for o in outs:
+        export.save(mesh, o, seams=args.seams, width=args.png_width)
+    if not args.quiet:
+        print(f"{mesh.n_faces} faces -> {', '.join(outs)}", file=sys.stderr)
+    return 0
+
+
+def _add_palettes(sub) -> None:
+    p = sub.add_parser("palettes", help="list the built-in palettes", epilog=EPILOG_PALETTES,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.set_defaults(func=_cmd_palettes)
+
+
+def _swatch(hx: str, color: bool) -> str:
+    if not color:
+        return hx
+    r, g, b = (int(hx[i : i + 2], 16) for i in (1, 3, 5))
+    return f"\x1b[48;2;{r};{g};{b}m   \x1b[0m"
+
+
+def _cmd_palettes(args) -> int:
+    from .color.palette import builtin_palettes
+
+    color = sys.stdout.isatty() and not os.environ.get("NO_COLOR")
+    pals = builtin_palettes()
+    width = max(len(n) for n in pals)
+    for name, pal in pals.items():
+        sw = "".join(_swatch(h, color) for h in pal.hex) if color else " ".join(pal.hex)
+        print(f"{name:<{width}}  {len(pal):>2}  {sw}")
+    return 0
+
+
+def _add_info(sub) -> None:
+    p = sub.add_parser("info", help="faces, triangle quality, colors and validity of a mesh file",
+                       epilog=EPILOG_INFO, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("file", help="a .json or .svg mesh")
+    p.set_defaults(func=_cmd_info)
+
+
+def info_lines(mesh) -> list[str]:
+    from .color.palette import to_hex
+    from .metrics import mesh_quality, overlaps, palette_membership
+
+    q = mesh_quality(mesh)
+    problems = mesh.problems()
+    n_colors = len({to_hex(c) for c in mesh.colors})
+    lines = [
+        f"size          {mesh.width:g} x {mesh.height:g} px",
+        f"faces         {q['faces']}",
+        f"vertices      {mesh.n_vertices}",
+        f"fairness      {q['fairness']:.4f}",
+        f"SA<10         {q['sa10']:.2f} %",
+        f"min angle     {q['min_angle']:.2f} deg",
+        f"min area      {q['min_area']:.4g} px^2",
+        f"colors        {n_colors}",
+        f"overlaps      {overlaps(mesh.vertices, mesh.faces)} faces",
+    ]
+    if mesh.palette is not None:
+        lines.append(f"palette       {mesh.palette.name} ({len(mesh.palette)} colors), "
+                     f"{100 * palette_membership(mesh):.1f} % of faces exactly on it")
+    lines.append("valid         yes" if not problems else "valid         NO: " + "; ".join(problems))
+    return lines
+
+
+def _cmd_info(args) -> int:
+    from .export import load
+
+    print("\n".join(info_lines(load(args.file))))
+    return 0
+
+
+COMMANDS = [_add_stylize, _add_palettes, _add_info]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    parser = _Parser(
+        prog="lowpoly",
+        description="Images to valid, palette-constrained low-poly vector art.",
+        epilog=textwrap.dedent(EPILOG_STYLIZE),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"lowpoly {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for add in COMMANDS:
+        add(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as e:
+        sys.stderr.write(f"lowpoly: error: {e}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("lowpoly: interrupted\n")
+        return 130
+    except MemoryError:
+        sys.stderr.write("lowpoly: error: out of memory; try a smaller --size or fewer --faces\n")
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
+

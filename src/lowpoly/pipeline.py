@@ -1,0 +1,108 @@
+"""`stylize`: the main job — image in, valid colored Mesh out — for any registered method.
+
+It loads and checks the input, resolves the palette, works at a bounded resolution (`size`), runs the method,
+scales the mesh back to the original image size, and checks the result: valid, and exactly the face count
+asked for. A failed check raises `MeshError` (a bug, never a warning).
+
+Examples
+--------
+>>> from lowpoly import stylize
+>>> m = stylize("example:astronaut", faces=200, palette="borkfest", seed=1, size=128)
+>>> m.n_faces, m.width, set(m.palette_index.tolist()) <= set(range(len(m.palette)))
+(200, 512.0, True)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import __version__
+from ._check import check_faces, check_seed
+from .color.faces import MODES
+from .color.palette import Palette, parse_palette
+from .errors import InputError, MeshError
+from .image import load_image, resize, working_size
+from .mesh import Mesh
+from .methods import get_method
+
+DEFAULT_SIZE = 512
+
+
+def stylize(
+    image,
+    method: str = "delaunay",
+    faces: int | None = 512,
+    palette=None,
+    colors: str | None = None,
+    seed: int = 0,
+    size: int | None = DEFAULT_SIZE,
+    stat: str | None = None,
+    progress: bool = False,
+    **options,
+) -> Mesh:
+    """Turn an image into a low-poly Mesh.
+
+    Parameters
+    ----------
+    image : str, Path or (H, W, 3) array
+        A file Pillow reads, ``example:NAME`` (bundled photos), or an sRGB array.
+    method : str
+        A registered method (`lowpoly.methods.METHODS`).
+    faces : int
+        Exact number of triangles in the result.
+    palette : str, Palette or None
+        Built-in name, hex list, palette file or ``auto:K``; None keeps the image's own colors.
+    colors : 'argmax' | 'softmax' | 'mean'
+        Exact palette colors, convex palette mixes, or unpaletted colors; default 'argmax' with a palette.
+    seed : int
+        Same seed, same output.
+    size : int or None
+        The method works with the image's longer side at most this many pixels; the mesh is returned in the
+        original image's pixel coordinates.
+    stat : 'mean' | 'band'
+        How a face's color is read from its pixels (default: the method's own).
+    **options
+        Method-specific parameters (see `lowpoly stylize --help`).
+    """
+    seed = check_seed(seed)
+    m = get_method(method)
+    img = load_image(image)
+    h0, w0 = img.shape[:2]
+    if size is not None and (not isinstance(size, int) or isinstance(size, bool) or size < 2):
+        raise InputError(f"--size must be a whole number of pixels >= 2, got {size!r}")
+    wk, hk = working_size(w0, h0, size)
+    work = resize(img, wk, hk)
+    if faces is None and not m.faces_optional:
+        raise InputError(f"method {method!r} needs a face count (--faces F)")
+    if faces is not None:
+        faces = check_faces(faces, wk, hk)
+    pal = parse_palette(palette, work, seed) if not isinstance(palette, Palette) else palette
+    if colors is None:
+        colors = "argmax" if pal is not None else "mean"
+    if colors not in MODES:
+        raise InputError(f"unknown color mode {colors!r}: use one of {', '.join(MODES)}")
+    if colors != "mean" and pal is None:
+        raise InputError(f"--colors {colors} needs a palette (--palette NAME|HEX,...|FILE|auto:K)")
+    known = {o.dest for o in m.options}
+    unknown = set(options) - known
+    if unknown:
+        raise InputError(f"method {method!r} has no option(s) {', '.join(sorted(unknown))}")
+    rng = np.random.default_rng(seed)
+    mesh = m.run(work, faces, palette=pal, colors=colors, rng=rng, progress=progress, stat=stat or m.default_stat,
+                 **options)
+    if (wk, hk) != (w0, h0):
+        mesh = mesh.scaled(w0, h0)
+    mesh.validate()
+    if faces is not None and mesh.n_faces != faces:
+        raise MeshError([f"method {method!r} made {mesh.n_faces} faces, {faces} were asked for"])
+    mesh.meta.update(
+        method=method,
+        faces=faces,
+        palette=None if pal is None else pal.name,
+        colors=colors,
+        seed=seed,
+        size=size,
+        options={k: v for k, v in options.items() if v is not None},
+        version=__version__,
+    )
+    return mesh
