@@ -35,8 +35,16 @@ def gallery_palettes() -> dict[str, list[str]]:
         return json.loads((GALLERY / "palettes.json").read_text())
     from lowpoly.color.palette import builtin_palettes
 
-    names = ["bootleg-by-pixelshift", "borkfest", "eulbink", "imperial", "mushroom", "neon-space",
-             "sirens-at-night", "slowly"]
+    names = [
+        "bootleg-by-pixelshift",
+        "borkfest",
+        "eulbink",
+        "imperial",
+        "mushroom",
+        "neon-space",
+        "sirens-at-night",
+        "slowly",
+    ]
     return {n: builtin_palettes()[n].hex for n in names}
 
 

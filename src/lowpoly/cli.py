@@ -81,26 +81,62 @@ def _add_stylize(sub) -> None:
         epilog=EPILOG_STYLIZE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("input", help="image file (JPEG, PNG, TIFF, ...) or example:NAME (astronaut, chelsea, coffee, "
-                   "rocket, camera)")
-    p.add_argument("-o", "--output", action="append", required=True, metavar="OUT",
-                   help="output file; its extension picks the format (.svg .png .json); repeat for several")
-    p.add_argument("--method", default="delaunay",
-                   help="; ".join(f"{m.name}: {m.summary}" for m in METHODS.values()) + " (default: delaunay)")
-    p.add_argument("--faces", type=_positive_int, default=None, metavar="F", help="exact triangle count (default 512)")
-    p.add_argument("--palette", default=None, metavar="P",
-                   help="built-in name (see `lowpoly palettes`), hex list '#rrggbb,...', a .hex/.gpl/.json file, "
-                   "or auto:K (k-means); default: the image's own colors")
-    p.add_argument("--colors", choices=MODES, default=None,
-                   help="argmax: exact palette colors; softmax: palette mixes; mean: no palette "
-                   "(default: argmax with a palette, else mean)")
-    p.add_argument("--stat", choices=STATS, default=None,
-                   help="how a face reads its color: mean, or the 40-60%% lightness band (default: per method)")
-    p.add_argument("--seed", type=_positive_int, default=0, help="random seed; same seed, same output (default 0)")
-    p.add_argument("--size", type=_positive_int, default=512, metavar="PX",
-                   help="work with the longer side at most PX pixels; output keeps the input's size (default 512)")
-    p.add_argument("--no-seams-fix", dest="seams", action="store_false",
-                   help="SVG: exact geometry only, no same-color strokes (for cutting machines)")
+    p.add_argument(
+        "input",
+        help="image file (JPEG, PNG, TIFF, ...) or example:NAME (astronaut, chelsea, coffee, rocket, camera)",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        action="append",
+        required=True,
+        metavar="OUT",
+        help="output file; its extension picks the format (.svg .png .json); repeat for several",
+    )
+    p.add_argument(
+        "--method",
+        default="delaunay",
+        help="; ".join(f"{m.name}: {m.summary}" for m in METHODS.values()) + " (default: delaunay)",
+    )
+    p.add_argument(
+        "--faces", type=_positive_int, default=None, metavar="F", help="exact triangle count (default 512)"
+    )
+    p.add_argument(
+        "--palette",
+        default=None,
+        metavar="P",
+        help="built-in name (see `lowpoly palettes`), hex list '#rrggbb,...', a .hex/.gpl/.json file, "
+        "or auto:K (k-means); default: the image's own colors",
+    )
+    p.add_argument(
+        "--colors",
+        choices=MODES,
+        default=None,
+        help="argmax: exact palette colors; softmax: palette mixes; mean: no palette "
+        "(default: argmax with a palette, else mean)",
+    )
+    p.add_argument(
+        "--stat",
+        choices=STATS,
+        default=None,
+        help="how a face reads its color: mean, or the 40-60%% lightness band (default: per method)",
+    )
+    p.add_argument(
+        "--seed", type=_positive_int, default=0, help="random seed; same seed, same output (default 0)"
+    )
+    p.add_argument(
+        "--size",
+        type=_positive_int,
+        default=512,
+        metavar="PX",
+        help="work with the longer side at most PX pixels; output keeps the input's size (default 512)",
+    )
+    p.add_argument(
+        "--no-seams-fix",
+        dest="seams",
+        action="store_false",
+        help="SVG: exact geometry only, no same-color strokes (for cutting machines)",
+    )
     p.add_argument("--png-width", type=_positive_int, default=None, metavar="PX", help="PNG output width")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_stylize, owners=_method_flags(p))
@@ -113,8 +149,8 @@ def _cmd_stylize(args) -> int:
 
     outs = args.output
     for o in outs:
-        export.format_of(o)
         export.check_writable(o)
+        export.format_of(o)
     method = get_method(args.method)
     mine = {o.dest for o in method.options}
     options = {}
@@ -130,8 +166,18 @@ def _cmd_stylize(args) -> int:
     if faces is None and not (method.faces_optional and options):
         faces = 512
     progress = not args.quiet and sys.stderr.isatty()
-    mesh = stylize(args.input, method=args.method, faces=faces, palette=args.palette, colors=args.colors,
-                   seed=args.seed, size=args.size, stat=args.stat, progress=progress, **options)
+    mesh = stylize(
+        args.input,
+        method=args.method,
+        faces=faces,
+        palette=args.palette,
+        colors=args.colors,
+        seed=args.seed,
+        size=args.size,
+        stat=args.stat,
+        progress=progress,
+        **options,
+    )
     for o in outs:
         export.save(mesh, o, seams=args.seams, width=args.png_width)
     if not args.quiet:
@@ -140,8 +186,12 @@ def _cmd_stylize(args) -> int:
 
 
 def _add_palettes(sub) -> None:
-    p = sub.add_parser("palettes", help="list the built-in palettes", epilog=EPILOG_PALETTES,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "palettes",
+        help="list the built-in palettes",
+        epilog=EPILOG_PALETTES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.set_defaults(func=_cmd_palettes)
 
 
@@ -165,8 +215,12 @@ def _cmd_palettes(args) -> int:
 
 
 def _add_info(sub) -> None:
-    p = sub.add_parser("info", help="faces, triangle quality, colors and validity of a mesh file",
-                       epilog=EPILOG_INFO, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "info",
+        help="faces, triangle quality, colors and validity of a mesh file",
+        epilog=EPILOG_INFO,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("file", help="a .json or .svg mesh")
     p.set_defaults(func=_cmd_info)
 
@@ -190,8 +244,10 @@ def info_lines(mesh) -> list[str]:
         f"overlaps      {overlaps(mesh.vertices, mesh.faces)} faces",
     ]
     if mesh.palette is not None:
-        lines.append(f"palette       {mesh.palette.name} ({len(mesh.palette)} colors), "
-                     f"{100 * palette_membership(mesh):.1f} % of faces exactly on it")
+        lines.append(
+            f"palette       {mesh.palette.name} ({len(mesh.palette)} colors), "
+            f"{100 * palette_membership(mesh):.1f} % of faces exactly on it"
+        )
     lines.append("valid         yes" if not problems else "valid         NO: " + "; ".join(problems))
     return lines
 
@@ -240,4 +296,3 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
-

@@ -20,7 +20,8 @@ Examples
 >>> m = Mesh(np.array([[0, 0], [4, 0], [4, 3], [0, 3]], float), np.array([[0, 1, 2], [0, 2, 3]]), 4, 3)
 >>> m.n_faces, float(m.areas.sum())
 (2, 12.0)
->>> m.validate()  # raises MeshError when anything is wrong
+>>> m.validate() is m  # raises MeshError when anything is wrong
+True
 """
 
 from __future__ import annotations
@@ -180,8 +181,10 @@ class Mesh:
             return ["the mesh has no faces"]
         if self.faces.min() < 0 or self.faces.max() >= V:
             return [f"face indices out of range [0, {V})"]
-        if np.any(self.faces[:, 0] == self.faces[:, 1]) or np.any(self.faces[:, 1] == self.faces[:, 2]) or np.any(
-            self.faces[:, 0] == self.faces[:, 2]
+        if (
+            np.any(self.faces[:, 0] == self.faces[:, 1])
+            or np.any(self.faces[:, 1] == self.faces[:, 2])
+            or np.any(self.faces[:, 0] == self.faces[:, 2])
         ):
             out.append("a face repeats a vertex")
         if len(np.unique(self.faces)) != V:
@@ -218,7 +221,9 @@ class Mesh:
             expect = np.where(n_sides == 0, 2 * np.pi, np.where(n_sides == 1, np.pi, np.pi / 2))
             bad = np.flatnonzero(np.abs(sums - expect) > 1e-6)
             if len(bad):
-                out.append(f"{len(bad)} vertices whose faces fold over (angle sum off; first: {bad[:5].tolist()})")
+                out.append(
+                    f"{len(bad)} vertices whose faces fold over (angle sum off; first: {bad[:5].tolist()})"
+                )
             total = float(self.areas.sum())
             if abs(total - domain) > 1e-7 * domain:
                 out.append(f"faces cover {total:.6g} px² of a {domain:.6g} px² domain (gap or overlap)")

@@ -78,8 +78,11 @@ def ssim(a: np.ndarray, b: np.ndarray) -> float:
     """Structural similarity (scikit-image, over color channels) between two float images."""
     from skimage.metrics import structural_similarity
 
-    return float(structural_similarity(np.asarray(a, np.float64), np.asarray(b, np.float64), channel_axis=2,
-                                       data_range=1.0))
+    return float(
+        structural_similarity(
+            np.asarray(a, np.float64), np.asarray(b, np.float64), channel_axis=2, data_range=1.0
+        )
+    )
 
 
 def delta_e_oklab(a: np.ndarray, b: np.ndarray) -> float:

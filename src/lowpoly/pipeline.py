@@ -88,8 +88,16 @@ def stylize(
     if unknown:
         raise InputError(f"method {method!r} has no option(s) {', '.join(sorted(unknown))}")
     rng = np.random.default_rng(seed)
-    mesh = m.run(work, faces, palette=pal, colors=colors, rng=rng, progress=progress, stat=stat or m.default_stat,
-                 **options)
+    mesh = m.run(
+        work,
+        faces,
+        palette=pal,
+        colors=colors,
+        rng=rng,
+        progress=progress,
+        stat=stat or m.default_stat,
+        **options,
+    )
     if (wk, hk) != (w0, h0):
         mesh = mesh.scaled(w0, h0)
     mesh.validate()

@@ -8,7 +8,7 @@ Examples
 >>> m = Mesh([[0, 0], [4, 0], [4, 4], [0, 4]], [[0, 1, 2], [0, 2, 3]], 4, 4)
 >>> img = np.zeros((4, 4, 3), np.float32); img[:, :2] = 1.0
 >>> face_colors(m, img, "mean").round(2).tolist()
-[[0.17, 0.17, 0.17], [0.83, 0.83, 0.83]]
+[[0.17, 0.17, 0.17], [0.7, 0.7, 0.7]]
 """
 
 from __future__ import annotations
@@ -32,7 +32,9 @@ def _centroid_samples(mesh, image: np.ndarray, which: np.ndarray) -> np.ndarray:
     return image[y, x].astype(np.float64)
 
 
-def face_colors(mesh, image: np.ndarray, stat: str = "mean", band: tuple[float, float] = (0.4, 0.6)) -> np.ndarray:
+def face_colors(
+    mesh, image: np.ndarray, stat: str = "mean", band: tuple[float, float] = (0.4, 0.6)
+) -> np.ndarray:
     """F×3 sRGB colors of the image pixels whose centres fall in each face.
 
     ``stat="mean"`` averages them; ``stat="band"`` sorts them by lightness (Oklab L) and averages those

@@ -40,7 +40,9 @@ def to_dict(mesh: Mesh) -> dict:
         "vertices": mesh.vertices.tolist(),
         "faces": mesh.faces.tolist(),
         "colors": mesh.colors.tolist(),
-        "palette": None if mesh.palette is None else {"name": mesh.palette.name, "colors": mesh.palette.colors.tolist()},
+        "palette": None
+        if mesh.palette is None
+        else {"name": mesh.palette.name, "colors": mesh.palette.colors.tolist()},
         "palette_index": None if mesh.palette_index is None else mesh.palette_index.tolist(),
         "parameters": _plain(mesh.meta),
     }

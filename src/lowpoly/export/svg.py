@@ -101,7 +101,11 @@ def _weld(points: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
 
     pairs = cKDTree(points).query_pairs(tol, output_type="ndarray")
     n = len(points)
-    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)) if len(pairs) else coo_matrix((n, n))
+    g = (
+        coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        if len(pairs)
+        else coo_matrix((n, n))
+    )
     _, label = connected_components(g, directed=False)
     uniq = np.zeros((label.max() + 1, 2))
     np.add.at(uniq, label, points)
@@ -163,7 +167,7 @@ def load(path, weld_tol: float = 2e-3) -> Mesh:
     faces = orient(verts, label.reshape(-1, 3))
     text = Path(path).read_text(errors="replace")
     palette, index = None, None
-    marker = 'lowpoly:palette name='
+    marker = "lowpoly:palette name="
     if marker in text:
         import re
 
@@ -173,5 +177,12 @@ def load(path, weld_tol: float = 2e-3) -> Mesh:
             ks = [v.get(f"{{{_LOWPOLY_NS}}}palette-index") for v in values]
             if all(k is not None for k in ks):
                 index = np.array([int(k) for k in ks], np.int64)
-    return Mesh(verts, faces, width, height, colors=fills, palette=palette if index is not None else None,
-                palette_index=index)
+    return Mesh(
+        verts,
+        faces,
+        width,
+        height,
+        colors=fills,
+        palette=palette if index is not None else None,
+        palette_index=index,
+    )

@@ -44,7 +44,9 @@ def delaunay_mesh(
     """An uncolored Delaunay mesh of exactly `faces` faces over the image rectangle."""
     hgt, wid = image.shape[:2]
     h, inner = point_budget(wid, hgt, faces)
-    pts = np.concatenate([border_points(wid, hgt, h), sample_points(density(image, edge_weight, floor), inner, rng)])
+    pts = np.concatenate(
+        [border_points(wid, hgt, h), sample_points(density(image, edge_weight, floor), inner, rng)]
+    )
     return Mesh(pts, delaunay(pts), wid, hgt)
 
 
@@ -52,11 +54,23 @@ def delaunay_mesh(
     "delaunay",
     "weighted random points + border points, Delaunay, face colors (fast baseline)",
     options=(
-        Option("--edge-weight", "edge_weight", float, 0.5, "share of edge strength vs saliency in the density"),
+        Option(
+            "--edge-weight", "edge_weight", float, 0.5, "share of edge strength vs saliency in the density"
+        ),
         Option("--floor", "floor", float, 0.15, "uniform share of the density, so flat areas get points"),
     ),
 )
-def run(image, faces, *, palette=None, colors="argmax", rng, progress=False, stat="mean", edge_weight=0.5,
-        floor=0.15):
+def run(
+    image,
+    faces,
+    *,
+    palette=None,
+    colors="argmax",
+    rng,
+    progress=False,
+    stat="mean",
+    edge_weight=0.5,
+    floor=0.15,
+):
     mesh = delaunay_mesh(image, faces, rng, edge_weight, floor)
     return color_mesh(mesh, image, stat, palette, colors)

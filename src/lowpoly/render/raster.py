@@ -31,12 +31,24 @@ def _inside(e, dx, dy):
     return e > 0.0 or (e == 0.0 and (dy > 0.0 or (dy == 0.0 and dx < 0.0)))
 
 
+@njit(cache=True, inline="always")
+def _edge(px, py, qx, qy):
+    """Canonical form of edge p→q: start at the lexicographically smaller endpoint and carry the sign, so
+    the two faces sharing an edge compute bit-identical edge functions of opposite sign (no seams, no
+    double coverage from rounding)."""
+    if px < qx or (px == qx and py < qy):
+        return px, py, qx - px, qy - py, 1.0
+    return qx, qy, px - qx, py - qy, -1.0
+
+
+@njit(cache=True, inline="always")
+def _efun(lx, ly, dx, dy, sg, x, y):
+    return sg * (dx * (y - ly) - dy * (x - lx))
+
+
 @njit(cache=True)
 def _rasterize(verts, faces, colors, width, height, ss, rgb, ids, want_rgb, want_ids):
     inv = 1.0 / ss
-    o0 = np.empty(ss * ss)
-    o1 = np.empty(ss * ss)
-    o2 = np.empty(ss * ss)
     for f in range(faces.shape[0]):
         ax, ay = verts[faces[f, 0], 0], verts[faces[f, 0], 1]
         bx, by = verts[faces[f, 1], 0], verts[faces[f, 1], 1]
@@ -48,56 +60,48 @@ def _rasterize(verts, faces, colors, width, height, ss, rgb, ids, want_rgb, want
         x1 = min(int(np.ceil(max(ax, bx, cx))), width - 1)
         y0 = max(int(np.floor(min(ay, by, cy))), 0)
         y1 = min(int(np.ceil(max(ay, by, cy))), height - 1)
-        # edges a→b, b→c, c→a; E(p) = cross(edge, p - start) > 0 inside
-        e0x, e0y = bx - ax, by - ay
-        e1x, e1y = cx - bx, cy - by
-        e2x, e2y = ax - cx, ay - cy
-        n0 = np.sqrt(e0x * e0x + e0y * e0y)
-        n1 = np.sqrt(e1x * e1x + e1y * e1y)
-        n2 = np.sqrt(e2x * e2x + e2y * e2y)
-        # edge-function offsets of the S×S sample points from the pixel centre
-        for s in range(ss * ss):
-            ox = ((s % ss) + 0.5) * inv - 0.5
-            oy = ((s // ss) + 0.5) * inv - 0.5
-            o0[s] = e0x * oy - e0y * ox
-            o1[s] = e1x * oy - e1y * ox
-            o2[s] = e2x * oy - e2y * ox
-        t0, t1, t2 = _HALF_DIAG * n0, _HALF_DIAG * n1, _HALF_DIAG * n2
+        # edges a→b, b→c, c→a in canonical form; E > 0 inside
+        l0x, l0y, d0x, d0y, s0 = _edge(ax, ay, bx, by)
+        l1x, l1y, d1x, d1y, s1 = _edge(bx, by, cx, cy)
+        l2x, l2y, d2x, d2y, s2 = _edge(cx, cy, ax, ay)
+        # actual directions, for the tie rule
+        t0x, t0y, t1x, t1y, t2x, t2y = s0 * d0x, s0 * d0y, s1 * d1x, s1 * d1y, s2 * d2x, s2 * d2y
+        h0 = _HALF_DIAG * np.sqrt(d0x * d0x + d0y * d0y)
+        h1 = _HALF_DIAG * np.sqrt(d1x * d1x + d1y * d1y)
+        h2 = _HALF_DIAG * np.sqrt(d2x * d2x + d2y * d2y)
         r, g, b = np.float32(colors[f, 0]), np.float32(colors[f, 1]), np.float32(colors[f, 2])
         for y in range(y0, y1 + 1):
             py = y + 0.5
-            px0 = x0 + 0.5
-            # edge functions at the row's first pixel centre, then stepped by their x-derivative (−e_y)
-            E0 = e0x * (py - ay) - e0y * (px0 - ax)
-            E1 = e1x * (py - by) - e1y * (px0 - bx)
-            E2 = e2x * (py - cy) - e2y * (px0 - cx)
             for x in range(x0, x1 + 1):
-                if x > x0:
-                    E0 -= e0y
-                    E1 -= e1y
-                    E2 -= e2y
-                if want_ids and _inside(E0, e0x, e0y) and _inside(E1, e1x, e1y) and _inside(E2, e2x, e2y):
+                px = x + 0.5
+                E0 = _efun(l0x, l0y, d0x, d0y, s0, px, py)
+                E1 = _efun(l1x, l1y, d1x, d1y, s1, px, py)
+                E2 = _efun(l2x, l2y, d2x, d2y, s2, px, py)
+                if want_ids and _inside(E0, t0x, t0y) and _inside(E1, t1x, t1y) and _inside(E2, t2x, t2y):
                     ids[y, x] = f
                 if not want_rgb:
                     continue
-                if E0 <= -t0 or E1 <= -t1 or E2 <= -t2:
+                if E0 <= -h0 or E1 <= -h1 or E2 <= -h2:
                     continue
-                if E0 >= t0 and E1 >= t1 and E2 >= t2:
+                if E0 >= h0 and E1 >= h1 and E2 >= h2:
                     rgb[y, x, 0] += r
                     rgb[y, x, 1] += g
                     rgb[y, x, 2] += b
                     continue
-                # only the edges this pixel straddles need testing at the S×S sample offsets
-                c0, c1, c2 = E0 < t0, E1 < t1, E2 < t2
+                # only the edges this pixel straddles need testing at the S×S sample points
+                c0, c1, c2 = E0 < h0, E1 < h1, E2 < h2
                 hits = 0
-                for s in range(ss * ss):
-                    if c0 and not _inside(E0 + o0[s], e0x, e0y):
-                        continue
-                    if c1 and not _inside(E1 + o1[s], e1x, e1y):
-                        continue
-                    if c2 and not _inside(E2 + o2[s], e2x, e2y):
-                        continue
-                    hits += 1
+                for j in range(ss):
+                    sy = y + (j + 0.5) * inv
+                    for i in range(ss):
+                        sx = x + (i + 0.5) * inv
+                        if c0 and not _inside(_efun(l0x, l0y, d0x, d0y, s0, sx, sy), t0x, t0y):
+                            continue
+                        if c1 and not _inside(_efun(l1x, l1y, d1x, d1y, s1, sx, sy), t1x, t1y):
+                            continue
+                        if c2 and not _inside(_efun(l2x, l2y, d2x, d2y, s2, sx, sy), t2x, t2y):
+                            continue
+                        hits += 1
                 if hits:
                     cov = np.float32(hits * inv * inv)
                     rgb[y, x, 0] += cov * r
@@ -143,8 +147,18 @@ def render(
     rgb = np.zeros((h, w, 3), np.float32)
     ids = np.zeros((1, 1), np.int32)
     cols = np.ascontiguousarray(mesh.colors if colors is None else colors, dtype=np.float64)
-    _rasterize(_to_pixels(mesh, w, h), np.ascontiguousarray(mesh.faces), cols, w, h, int(supersample), rgb, ids,
-               True, False)
+    _rasterize(
+        _to_pixels(mesh, w, h),
+        np.ascontiguousarray(mesh.faces),
+        cols,
+        w,
+        h,
+        int(supersample),
+        rgb,
+        ids,
+        True,
+        False,
+    )
     return rgb
 
 
@@ -153,6 +167,16 @@ def face_ids(mesh, width: int | None = None, height: int | None = None) -> np.nd
     w, h = output_size(mesh, width, height)
     ids = np.full((h, w), -1, np.int32)
     rgb = np.zeros((1, 1, 3), np.float32)
-    _rasterize(_to_pixels(mesh, w, h), np.ascontiguousarray(mesh.faces), np.zeros((len(mesh.faces), 3)), w, h, 1,
-               rgb, ids, False, True)
+    _rasterize(
+        _to_pixels(mesh, w, h),
+        np.ascontiguousarray(mesh.faces),
+        np.zeros((len(mesh.faces), 3)),
+        w,
+        h,
+        1,
+        rgb,
+        ids,
+        False,
+        True,
+    )
     return ids

@@ -35,9 +35,7 @@ def delaunay(points: np.ndarray, constraints: np.ndarray | None = None) -> np.nd
     import pythoncdt as cdt
 
     pts = np.ascontiguousarray(points, dtype=np.float64)
-    t = cdt.Triangulation(
-        cdt.VertexInsertionOrder.AUTO, cdt.IntersectingConstraintEdges.NOT_ALLOWED, 0.0
-    )
+    t = cdt.Triangulation(cdt.VertexInsertionOrder.AUTO, cdt.IntersectingConstraintEdges.NOT_ALLOWED, 0.0)
     t.insert_vertices(pts)
     if constraints is not None and len(constraints):
         t.insert_edges(np.ascontiguousarray(constraints, dtype=np.uint32))
