@@ -12,6 +12,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.common import alps_result, gallery_images  # noqa: E402
+
 from examples.sheet import contact_sheet  # noqa: E402
 from lowpoly import load_image, render, stylize  # noqa: E402
 from lowpoly.export.svg import load as load_svg  # noqa: E402
