@@ -20,7 +20,7 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 _HALF_DIAG = 0.7072  # slightly over √2/2: a pixel centre this far inside every edge is fully covered
 
@@ -46,71 +46,113 @@ def _efun(lx, ly, dx, dy, sg, x, y):
     return sg * (dx * (y - ly) - dy * (x - lx))
 
 
+@njit(cache=True, parallel=True)
+def _rasterize(verts, faces, colors, width, height, ss, rgb, ids, want_rgb, want_ids, order, starts, band):
+    # Bands of `band` rows are independent (no two write the same pixel), so they run in parallel; each
+    # band walks the faces that overlap it (`order[starts[k]:starts[k + 1]]`), clipped to its rows.
+    for k in prange(len(starts) - 1):
+        for i in range(starts[k], starts[k + 1]):
+            _face(
+                verts,
+                faces,
+                colors,
+                width,
+                height,
+                ss,
+                rgb,
+                ids,
+                want_rgb,
+                want_ids,
+                order[i],
+                k * band,
+                min((k + 1) * band, height) - 1,
+            )
+
+
 @njit(cache=True)
-def _rasterize(verts, faces, colors, width, height, ss, rgb, ids, want_rgb, want_ids):
+def _face(verts, faces, colors, width, height, ss, rgb, ids, want_rgb, want_ids, f, ylo, yhi):
     inv = 1.0 / ss
-    for f in range(faces.shape[0]):
-        ax, ay = verts[faces[f, 0], 0], verts[faces[f, 0], 1]
-        bx, by = verts[faces[f, 1], 0], verts[faces[f, 1], 1]
-        cx, cy = verts[faces[f, 2], 0], verts[faces[f, 2], 1]
-        area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-        if area2 <= 0.0:
-            continue
-        x0 = max(int(np.floor(min(ax, bx, cx))), 0)
-        x1 = min(int(np.ceil(max(ax, bx, cx))), width - 1)
-        y0 = max(int(np.floor(min(ay, by, cy))), 0)
-        y1 = min(int(np.ceil(max(ay, by, cy))), height - 1)
-        # edges a→b, b→c, c→a in canonical form; E > 0 inside
-        l0x, l0y, d0x, d0y, s0 = _edge(ax, ay, bx, by)
-        l1x, l1y, d1x, d1y, s1 = _edge(bx, by, cx, cy)
-        l2x, l2y, d2x, d2y, s2 = _edge(cx, cy, ax, ay)
-        # actual directions, for the tie rule
-        t0x, t0y, t1x, t1y, t2x, t2y = s0 * d0x, s0 * d0y, s1 * d1x, s1 * d1y, s2 * d2x, s2 * d2y
-        h0 = _HALF_DIAG * np.sqrt(d0x * d0x + d0y * d0y)
-        h1 = _HALF_DIAG * np.sqrt(d1x * d1x + d1y * d1y)
-        h2 = _HALF_DIAG * np.sqrt(d2x * d2x + d2y * d2y)
-        r, g, b = np.float32(colors[f, 0]), np.float32(colors[f, 1]), np.float32(colors[f, 2])
-        for y in range(y0, y1 + 1):
-            py = y + 0.5
-            for x in range(x0, x1 + 1):
-                px = x + 0.5
-                E0 = _efun(l0x, l0y, d0x, d0y, s0, px, py)
-                E1 = _efun(l1x, l1y, d1x, d1y, s1, px, py)
-                E2 = _efun(l2x, l2y, d2x, d2y, s2, px, py)
-                if want_ids and _inside(E0, t0x, t0y) and _inside(E1, t1x, t1y) and _inside(E2, t2x, t2y):
-                    ids[y, x] = f
-                if not want_rgb:
-                    continue
-                if E0 <= -h0 or E1 <= -h1 or E2 <= -h2:
-                    continue
-                if E0 >= h0 and E1 >= h1 and E2 >= h2:
-                    rgb[y, x, 0] += r
-                    rgb[y, x, 1] += g
-                    rgb[y, x, 2] += b
-                    continue
-                # only the edges this pixel straddles need testing at the S×S sample points
-                c0, c1, c2 = E0 < h0, E1 < h1, E2 < h2
-                hits = 0
-                for j in range(ss):
-                    sy = y + (j + 0.5) * inv
-                    for i in range(ss):
-                        sx = x + (i + 0.5) * inv
-                        if c0 and not _inside(_efun(l0x, l0y, d0x, d0y, s0, sx, sy), t0x, t0y):
-                            continue
-                        if c1 and not _inside(_efun(l1x, l1y, d1x, d1y, s1, sx, sy), t1x, t1y):
-                            continue
-                        if c2 and not _inside(_efun(l2x, l2y, d2x, d2y, s2, sx, sy), t2x, t2y):
-                            continue
-                        hits += 1
-                if hits:
-                    cov = np.float32(hits * inv * inv)
-                    rgb[y, x, 0] += cov * r
-                    rgb[y, x, 1] += cov * g
-                    rgb[y, x, 2] += cov * b
+    ax, ay = verts[faces[f, 0], 0], verts[faces[f, 0], 1]
+    bx, by = verts[faces[f, 1], 0], verts[faces[f, 1], 1]
+    cx, cy = verts[faces[f, 2], 0], verts[faces[f, 2], 1]
+    area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    if area2 <= 0.0:
+        return
+    x0 = max(int(np.floor(min(ax, bx, cx))), 0)
+    x1 = min(int(np.ceil(max(ax, bx, cx))), width - 1)
+    y0 = max(int(np.floor(min(ay, by, cy))), ylo)
+    y1 = min(int(np.ceil(max(ay, by, cy))), yhi)
+    # edges a→b, b→c, c→a in canonical form; E > 0 inside
+    l0x, l0y, d0x, d0y, s0 = _edge(ax, ay, bx, by)
+    l1x, l1y, d1x, d1y, s1 = _edge(bx, by, cx, cy)
+    l2x, l2y, d2x, d2y, s2 = _edge(cx, cy, ax, ay)
+    # actual directions, for the tie rule
+    t0x, t0y, t1x, t1y, t2x, t2y = s0 * d0x, s0 * d0y, s1 * d1x, s1 * d1y, s2 * d2x, s2 * d2y
+    h0 = _HALF_DIAG * np.sqrt(d0x * d0x + d0y * d0y)
+    h1 = _HALF_DIAG * np.sqrt(d1x * d1x + d1y * d1y)
+    h2 = _HALF_DIAG * np.sqrt(d2x * d2x + d2y * d2y)
+    r, g, b = np.float32(colors[f, 0]), np.float32(colors[f, 1]), np.float32(colors[f, 2])
+    for y in range(y0, y1 + 1):
+        py = y + 0.5
+        for x in range(x0, x1 + 1):
+            px = x + 0.5
+            E0 = _efun(l0x, l0y, d0x, d0y, s0, px, py)
+            E1 = _efun(l1x, l1y, d1x, d1y, s1, px, py)
+            E2 = _efun(l2x, l2y, d2x, d2y, s2, px, py)
+            if want_ids and _inside(E0, t0x, t0y) and _inside(E1, t1x, t1y) and _inside(E2, t2x, t2y):
+                ids[y, x] = f
+            if not want_rgb:
+                continue
+            if E0 <= -h0 or E1 <= -h1 or E2 <= -h2:
+                continue
+            if E0 >= h0 and E1 >= h1 and E2 >= h2:
+                rgb[y, x, 0] += r
+                rgb[y, x, 1] += g
+                rgb[y, x, 2] += b
+                continue
+            # only the edges this pixel straddles need testing at the S×S sample points
+            c0, c1, c2 = E0 < h0, E1 < h1, E2 < h2
+            hits = 0
+            for j in range(ss):
+                sy = y + (j + 0.5) * inv
+                for i in range(ss):
+                    sx = x + (i + 0.5) * inv
+                    if c0 and not _inside(_efun(l0x, l0y, d0x, d0y, s0, sx, sy), t0x, t0y):
+                        continue
+                    if c1 and not _inside(_efun(l1x, l1y, d1x, d1y, s1, sx, sy), t1x, t1y):
+                        continue
+                    if c2 and not _inside(_efun(l2x, l2y, d2x, d2y, s2, sx, sy), t2x, t2y):
+                        continue
+                    hits += 1
+            if hits:
+                cov = np.float32(hits * inv * inv)
+                rgb[y, x, 0] += cov * r
+                rgb[y, x, 1] += cov * g
+                rgb[y, x, 2] += cov * b
 
 
-def _to_pixels(mesh, width: int, height: int) -> np.ndarray:
-    return np.ascontiguousarray(mesh.vertices * np.array([width / mesh.width, height / mesh.height]))
+_BAND = 16  # rows per parallel band
+
+
+def _bands(verts: np.ndarray, faces: np.ndarray, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """Faces listed per band of rows they overlap: (face order, band start offsets)."""
+    y = verts[faces, 1]
+    b0 = np.clip(np.floor(y.min(axis=1)).astype(np.int64), 0, height - 1) // _BAND
+    b1 = np.clip(np.ceil(y.max(axis=1)).astype(np.int64), 0, height - 1) // _BAND
+    n = b1 - b0 + 1
+    face = np.repeat(np.arange(len(faces)), n)
+    band = np.repeat(b0, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+    order = np.argsort(band, kind="stable")
+    nb = (height + _BAND - 1) // _BAND
+    starts = np.searchsorted(band[order], np.arange(nb + 1))
+    return face[order].astype(np.int64), starts.astype(np.int64)
+
+
+def _draw(mesh, w, h, ss, colors, rgb, ids, want_rgb, want_ids) -> None:
+    verts = np.ascontiguousarray(mesh.vertices * np.array([w / mesh.width, h / mesh.height]))
+    faces = np.ascontiguousarray(mesh.faces)
+    order, starts = _bands(verts, faces, h)
+    _rasterize(verts, faces, colors, w, h, int(ss), rgb, ids, want_rgb, want_ids, order, starts, _BAND)
 
 
 def output_size(mesh, width: int | None = None, height: int | None = None) -> tuple[int, int]:
@@ -147,18 +189,7 @@ def render(
     rgb = np.zeros((h, w, 3), np.float32)
     ids = np.zeros((1, 1), np.int32)
     cols = np.ascontiguousarray(mesh.colors if colors is None else colors, dtype=np.float64)
-    _rasterize(
-        _to_pixels(mesh, w, h),
-        np.ascontiguousarray(mesh.faces),
-        cols,
-        w,
-        h,
-        int(supersample),
-        rgb,
-        ids,
-        True,
-        False,
-    )
+    _draw(mesh, w, h, supersample, cols, rgb, ids, True, False)
     return rgb
 
 
@@ -167,16 +198,5 @@ def face_ids(mesh, width: int | None = None, height: int | None = None) -> np.nd
     w, h = output_size(mesh, width, height)
     ids = np.full((h, w), -1, np.int32)
     rgb = np.zeros((1, 1, 3), np.float32)
-    _rasterize(
-        _to_pixels(mesh, w, h),
-        np.ascontiguousarray(mesh.faces),
-        np.zeros((len(mesh.faces), 3)),
-        w,
-        h,
-        1,
-        rgb,
-        ids,
-        False,
-        True,
-    )
+    _draw(mesh, w, h, 1, np.zeros((len(mesh.faces), 3)), rgb, ids, False, True)
     return ids
