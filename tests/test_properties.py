@@ -74,3 +74,14 @@ def test_max_faces_is_reachable():
     img = np.random.default_rng(0).random((3, 4, 3)).astype(np.float32)
     m = stylize(img, faces=max_faces(4, 3), size=None)
     assert m.n_faces == 24 and m.is_valid()
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.sampled_from([(2, 1000), (1000, 2), (3, 700), (2, 2)]), st.data(), st.integers(0, 9))
+def test_extreme_aspect_ratios(shape, data, seed):
+    h, w = shape
+    img = np.random.default_rng(seed).random((h, w, 3)).astype(np.float32)
+    faces = data.draw(st.integers(2, max_faces(w, h)), label="faces")
+    m = stylize(img, faces=faces, palette="slowly", seed=seed, size=None)
+    m.validate()
+    assert m.n_faces == faces and (m.width, m.height) == (w, h)
