@@ -26,6 +26,7 @@ import numpy as np
 
 from ..color.palette import Palette, parse_hex, to_hex
 from ..errors import InputError
+from ..geometry import boundary_edges
 from ..mesh import Mesh
 from ..triangulate.delaunay import orient
 
@@ -158,13 +159,24 @@ def read_triangles(path) -> tuple[np.ndarray, np.ndarray, float, float, list]:
     return tris, np.array(fills), width, height, values
 
 
-def load(path, weld_tol: float = 2e-3) -> Mesh:
-    """Parse an SVG of triangles back into a Mesh (vertices welded within `weld_tol` px, faces oriented).
+def load(path, weld_tol: float = 5e-3, snap: float = 0.25) -> Mesh:
+    """Parse an SVG of triangles back into a Mesh.
 
-    A palette written by `save` (in the metadata and layer attributes) is restored with the indices."""
+    SVG writers round coordinates, so corners of neighbouring triangles that are closer than `weld_tol` px
+    become one vertex, and vertices on the mesh boundary within `snap` px of the canvas border are put
+    exactly on it (interior vertices are never moved). Nothing
+    else is repaired: a file with holes, folds or slivers loads as a mesh that fails `validate()`, which is
+    how other tools' output is measured. A palette written by `save` (in the metadata and layer
+    attributes) is restored with the indices."""
     tris, fills, width, height, values = read_triangles(path)
     verts, label = _weld(tris.reshape(-1, 2), weld_tol)
     faces = orient(verts, label.reshape(-1, 3))
+    on_boundary = np.zeros(len(verts), bool)
+    on_boundary[boundary_edges(faces).ravel()] = True
+    for k, side in ((0, width), (1, height)):
+        x = verts[:, k]
+        x[on_boundary & (np.abs(x) < snap)] = 0.0
+        x[on_boundary & (np.abs(x - side) < snap)] = side
     text = Path(path).read_text(errors="replace")
     palette, index = None, None
     marker = "lowpoly:palette name="
