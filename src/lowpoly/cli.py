@@ -26,6 +26,15 @@ examples:
   lowpoly info art.json
 """
 
+EPILOG_FABRICATE = """\
+examples:
+  lowpoly fabricate art.json --as mosaic --width-mm 300 -o panda-mosaic
+  lowpoly fabricate art.svg --as stencil --width-mm 250 --bridge-mm 2
+  lowpoly fabricate art.json --as patchwork --width-mm 900 --seam-mm 6.35 --page letter
+  lowpoly fabricate art.json --as embroidery --width-mm 120 --hoop 5x7 --outline satin
+  lowpoly fabricate art.json --as crochet --width-mm 600 --image photo.jpg
+"""
+
 EPILOG_PALETTES = """\
 examples:
   lowpoly palettes
@@ -102,6 +111,10 @@ def _add_stylize(sub) -> None:
     p.add_argument("--no-seams-fix", dest="seams", action="store_false",
                    help="SVG: exact geometry only, no same-color strokes (for cutting machines)")
     p.add_argument("--png-width", type=_positive_int, default=None, metavar="PX", help="PNG output width")
+    p.add_argument("--fabricate", default=None, metavar="KIND",
+                   help="also write fabrication files (mosaic, stencil, patchwork, embroidery, crochet) into "
+                   "OUT-KIND/ beside the first output; needs --width-mm")
+    p.add_argument("--width-mm", type=float, default=None, metavar="W", help="physical width for --fabricate")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_stylize, owners=_method_flags(p))
 
@@ -126,6 +139,7 @@ def _cmd_stylize(args) -> int:
             flag = next(o.flag for m in owners for o in get_method(m).options if o.dest == dest)
             raise InputError(f"{flag} is an option of --method {' or '.join(owners)}, not of {args.method}")
         options[dest] = value
+    fab_dir = _fabricate_target(args)
     faces = args.faces
     if faces is None and not (method.faces_optional and options):
         faces = 512
@@ -134,8 +148,107 @@ def _cmd_stylize(args) -> int:
                    seed=args.seed, size=args.size, stat=args.stat, progress=progress, **options)
     for o in outs:
         export.save(mesh, o, seams=args.seams, width=args.png_width)
+    if fab_dir is not None:
+        from .fabricate import fabricate
+
+        fabricate(mesh, args.fabricate, args.width_mm, fab_dir, image=args.input)
+        outs = [*outs, f"{fab_dir}/"]
     if not args.quiet:
         print(f"{mesh.n_faces} faces -> {', '.join(outs)}", file=sys.stderr)
+    return 0
+
+
+def _fabricate_target(args):
+    """Check --fabricate/--width-mm before any work; the folder is OUT-KIND beside the first output."""
+    if args.fabricate is None and args.width_mm is None:
+        return None
+    from pathlib import Path
+
+    from .fabricate import check_out_dir, check_width, get_kind
+
+    if args.fabricate is None:
+        raise InputError("--width-mm is for --fabricate KIND; add --fabricate mosaic (or stencil, patchwork, ...)")
+    get_kind(args.fabricate)
+    if args.width_mm is None:
+        raise InputError(f"--fabricate {args.fabricate} needs the physical width: add --width-mm W (millimetres)")
+    check_width(args.width_mm)
+    first = Path(args.output[0])
+    return check_out_dir(first.with_name(f"{first.stem}-{args.fabricate}"))
+
+
+def _kind_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
+    """Add every fabrication kind's options; return {dest: [kind names]}."""
+    from .fabricate import KINDS
+
+    owners: dict[str, list[str]] = {}
+    seen: set[str] = set()
+    for k in KINDS.values():
+        group = parser.add_argument_group(f"options of --as {k.name}")
+        for o in k.options:
+            owners.setdefault(o.dest, []).append(k.name)
+            if o.flag in seen:
+                continue
+            seen.add(o.flag)
+            kw = dict(dest=o.dest, default=None, help=f"{o.help} (default: {o.default})")
+            if o.action:
+                kw["action"] = o.action
+            else:
+                kw.update(type=o.type, metavar=o.metavar, choices=o.choices)
+            group.add_argument(o.flag, **kw)
+    return owners
+
+
+def _add_fabricate(sub) -> None:
+    from .fabricate import KINDS
+
+    p = sub.add_parser(
+        "fabricate",
+        help="files for making it: mosaic, stencil, patchwork, embroidery, crochet",
+        description="Turn a mesh (.json, or any SVG of triangles) into fabrication files at a physical size. "
+        "Kinds: " + "; ".join(f"{k.name}: {k.summary}" for k in KINDS.values()) + ".",
+        epilog=EPILOG_FABRICATE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("mesh", help="a .json or .svg mesh (from lowpoly stylize, or any SVG of triangles)")
+    p.add_argument("--as", dest="kind", required=True, metavar="KIND", help=", ".join(KINDS))
+    p.add_argument("--width-mm", type=float, required=True, metavar="W",
+                   help="physical width in millimetres; the height follows the mesh's aspect ratio")
+    p.add_argument("-o", "--output", default=None, metavar="OUT_DIR",
+                   help="folder for the files (default: MESH-KIND beside the mesh)")
+    p.add_argument("--image", default=None, metavar="IMG",
+                   help="crochet: the source image, for the pixel-grid tapestry comparison (default: the mesh)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no summary on stderr")
+    p.set_defaults(func=_cmd_fabricate, owners=_kind_flags(p))
+
+
+def _cmd_fabricate(args) -> int:
+    from pathlib import Path
+
+    from .export import load
+    from .fabricate import check_out_dir, check_width, fabricate, get_kind
+
+    kind = get_kind(args.kind)
+    check_width(args.width_mm)
+    src = Path(args.mesh)
+    out = check_out_dir(args.output or src.with_name(f"{src.stem}-{kind.name}"))
+    mine = {o.dest for o in kind.options}
+    options = {}
+    for dest, owners in args.owners.items():
+        value = getattr(args, dest, None)
+        if value is None or value is False:
+            continue
+        if dest not in mine:
+            flag = next(o.flag for k in owners for o in get_kind(k).options if o.dest == dest)
+            raise InputError(f"{flag} is an option of --as {' or '.join(owners)}, not of {kind.name}")
+        options[dest] = value
+    if args.image is not None and kind.name != "crochet":
+        raise InputError(f"--image is an option of --as crochet, not of {kind.name}")
+    mesh = load(src)
+    report = fabricate(mesh, kind.name, args.width_mm, out, image=args.image, **options)
+    if not args.quiet:
+        skip = {"kind", "files", "bill_of_materials", "sheets", "fabrics", "fill_paths_per_color", "threads"}
+        summary = ", ".join(f"{k} {v}" for k, v in report.items() if k not in skip and not isinstance(v, (list, dict)))
+        print(f"{kind.name}: {summary} -> {out}/ ({len(report['files'])} files)", file=sys.stderr)
     return 0
 
 
@@ -203,7 +316,7 @@ def _cmd_info(args) -> int:
     return 0
 
 
-COMMANDS = [_add_stylize, _add_palettes, _add_info]
+COMMANDS = [_add_stylize, _add_palettes, _add_info, _add_fabricate]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -158,6 +158,10 @@ def fabricate(mesh, kind: str, width_mm: float, out_dir=None, image=None, **opti
     return report
 
 
-from . import embroidery, mosaic, patchwork, stencil  # noqa: E402,F401  (register the kinds)
+from . import crochet, embroidery, mosaic, patchwork, stencil  # noqa: E402,F401  (register the kinds)
+
+_ORDER = ("mosaic", "stencil", "patchwork", "embroidery", "crochet")  # as in the paper's Sec. 5 and the docs
+for _name in sorted(KINDS, key=lambda n: _ORDER.index(n) if n in _ORDER else len(_ORDER)):
+    KINDS[_name] = KINDS.pop(_name)
 
 __all__ = ["KINDS", "Kind", "fabricate", "get_kind", "register"]
