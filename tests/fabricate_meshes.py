@@ -11,17 +11,25 @@ from lowpoly.triangulate.delaunay import delaunay
 PALETTE = Palette([[0.95, 0.93, 0.9], [0.1, 0.1, 0.12], [0.2, 0.5, 0.3]], "test3")
 
 
-def random_mesh(seed: int, n_points: int = 30, n_colors: int = 3, width: float = 64.0, height: float = 48.0,
-                smooth: bool = True) -> Mesh:
+def random_mesh(
+    seed: int,
+    n_points: int = 30,
+    n_colors: int = 3,
+    width: float = 64.0,
+    height: float = 48.0,
+    smooth: bool = True,
+) -> Mesh:
     """A valid Delaunay mesh of random points with palette colors (spatially coherent when `smooth`)."""
     rng = np.random.default_rng(seed)
     corners = np.array([[0, 0], [width, 0], [width, height], [0, height]], float)
-    border = np.concatenate([
-        np.stack([rng.uniform(0.1, 0.9, 3) * width, np.zeros(3)], axis=1),
-        np.stack([rng.uniform(0.1, 0.9, 3) * width, np.full(3, height)], axis=1),
-        np.stack([np.zeros(2), rng.uniform(0.1, 0.9, 2) * height], axis=1),
-        np.stack([np.full(2, width), rng.uniform(0.1, 0.9, 2) * height], axis=1),
-    ])
+    border = np.concatenate(
+        [
+            np.stack([rng.uniform(0.1, 0.9, 3) * width, np.zeros(3)], axis=1),
+            np.stack([rng.uniform(0.1, 0.9, 3) * width, np.full(3, height)], axis=1),
+            np.stack([np.zeros(2), rng.uniform(0.1, 0.9, 2) * height], axis=1),
+            np.stack([np.full(2, width), rng.uniform(0.1, 0.9, 2) * height], axis=1),
+        ]
+    )
     inner = rng.uniform([2, 2], [width - 2, height - 2], (n_points, 2))
     pts = np.concatenate([corners, border, inner])
     faces = delaunay(pts)

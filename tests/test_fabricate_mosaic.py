@@ -1,14 +1,14 @@
-"""Mosaic and stencil geometry: merged areas, cut-once polylines, connected stencil sheets and bridge widths."""
+"""Mosaic and stencil geometry: merged areas, cut-once polylines, connected sheets and bridge widths."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import shapely
-from fabricate_meshes import grid_mesh, random_mesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fabricate_meshes import grid_mesh, random_mesh
 from lowpoly.fabricate import common as C
 from lowpoly.fabricate import fabricate, mosaic, stencil
 
@@ -87,8 +87,16 @@ def test_mosaic_files_match_the_plan(tmp_path):
     doc = ezdxf.readfile(out / "mosaic-cut.dxf")
     cuts = [e for e in doc.modelspace() if e.dxftype() == "LWPOLYLINE" and e.dxf.layer == "CUT"]
     assert len(cuts) == len(p.cut_lines) == rep["cut_polylines"]
-    length = sum(np.linalg.norm(np.diff(np.array([q[:2] for q in e.get_points()] + ([e.get_points()[0][:2]] if e.closed
-                 else [])), axis=0), axis=1).sum() for e in cuts)
+    length = sum(
+        np.linalg.norm(
+            np.diff(
+                np.array([q[:2] for q in e.get_points()] + ([e.get_points()[0][:2]] if e.closed else [])),
+                axis=0,
+            ),
+            axis=1,
+        ).sum()
+        for e in cuts
+    )
     assert length == pytest.approx(p.cut_length_mm, rel=1e-6)
     per_color = ezdxf.readfile(out / "mosaic.dxf")
     layers = {e.dxf.layer for e in per_color.modelspace() if e.dxftype() == "LWPOLYLINE"}
@@ -102,7 +110,9 @@ def test_mosaic_files_match_the_plan(tmp_path):
     bom = (out / "bom.csv").read_text().splitlines()
     assert len(bom) == 1 + len(p.colors)
     assert sum(r["pieces"] for r in rep["bill_of_materials"]) == len(p.pieces)
-    assert sum(r["area_cm2"] for r in rep["bill_of_materials"]) == pytest.approx(250 * p.height_mm / 100, abs=0.05)
+    assert sum(r["area_cm2"] for r in rep["bill_of_materials"]) == pytest.approx(
+        250 * p.height_mm / 100, abs=0.05
+    )
 
 
 def test_mosaic_colors_and_numbers_options(tmp_path):
@@ -112,7 +122,7 @@ def test_mosaic_colors_and_numbers_options(tmp_path):
     assert 'stroke="#00ff00"' in text and "<text" not in text
 
 
-# -- stencil ---------------------------------------------------------------------------------------------------
+# -- stencil -----------------------------------------------------------------------------------------------
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 10_000), bridge=st.floats(0.2, 4.0), smooth=st.booleans())
 def test_stencil_sheets_connected_with_the_asked_bridges(seed, bridge, smooth):
@@ -145,7 +155,9 @@ def test_stencil_bridge_is_exactly_the_asked_width_between_neighbours():
 def test_stencil_connectivity_check_catches_a_loose_island():
     sheet = shapely.box(0, 0, 10, 10)
     ring = shapely.box(2, 2, 8, 8).difference(shapely.box(4, 4, 6, 6))  # a cut ring frees the middle square
-    s = stencil.Sheet(0, "#000000", sheet, [ring], np.array([0]), np.array([], int), sheet.difference(ring), 0.0)
+    s = stencil.Sheet(
+        0, "#000000", sheet, [ring], np.array([0]), np.array([], int), sheet.difference(ring), 0.0
+    )
     assert not s.connected
 
 
@@ -155,10 +167,14 @@ def test_inset_triangle_sides_move_in_by_d():
     t, hole = shapely.Polygon(tri[0]), shapely.Polygon(inset[0])
     assert hole.area > 0 and t.contains(hole)
     for p in inset[0]:  # each inset corner is 0.5 from the two sides it lies between
-        d = sorted(shapely.distance(shapely.Point(p), shapely.LineString(tri[0][[k, (k + 1) % 3]])) for k in range(3))
+        d = sorted(
+            shapely.distance(shapely.Point(p), shapely.LineString(tri[0][[k, (k + 1) % 3]])) for k in range(3)
+        )
         assert d[0] == pytest.approx(0.5) and d[1] == pytest.approx(0.5)
-    assert hole.equals_exact(t.buffer(-0.5, join_style="mitre"), 1e-9) or \
-        hole.symmetric_difference(t.buffer(-0.5, join_style="mitre")).area < 1e-9
+    assert (
+        hole.equals_exact(t.buffer(-0.5, join_style="mitre"), 1e-9)
+        or hole.symmetric_difference(t.buffer(-0.5, join_style="mitre")).area < 1e-9
+    )
 
 
 def test_stencil_files(tmp_path):

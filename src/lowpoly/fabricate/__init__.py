@@ -25,9 +25,10 @@ import numbers
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ..errors import InputError
 from ..methods.registry import Option
@@ -62,9 +63,17 @@ def get_kind(name: str) -> Kind:
 
 def check_width(width_mm) -> float:
     """The physical width as a positive finite float, or InputError."""
-    if isinstance(width_mm, bool) or not isinstance(width_mm, numbers.Real) or not math.isfinite(width_mm) \
-            or width_mm <= 0:
-        raise InputError(f"the width must be a positive number of millimetres (e.g. --width-mm 300), got {width_mm!r}")
+    if (
+        isinstance(width_mm, bool)
+        or not isinstance(width_mm, numbers.Real)
+        or not math.isfinite(width_mm)
+        or width_mm <= 0
+    ):
+        raise InputError(
+            f"the width must be a positive number of millimetres (e.g. --width-mm 300), got {width_mm!r}"
+        )
+    if width_mm < 1:
+        raise InputError(f"a width of {width_mm:g} mm is too small to make anything; give at least 1 mm")
     if width_mm > 100_000:
         raise InputError(f"a width of {width_mm:g} mm is over 100 m; give the width in millimetres")
     return float(width_mm)
@@ -140,7 +149,9 @@ def fabricate(mesh, kind: str, width_mm: float, out_dir=None, image=None, **opti
     try:
         report = k.run(mesh, width_mm, tmp, image=image, **options)
         report = {"kind": kind, **report}
-        report["files"] = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file()) + ["report.json"]
+        report["files"] = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file()) + [
+            "report.json"
+        ]
         (tmp / "report.json").write_text(json.dumps(report, indent=1))
         if not out.exists():
             os.replace(tmp, out)

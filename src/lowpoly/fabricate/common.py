@@ -2,9 +2,9 @@
 merged into polylines, and small SVG/DXF writers.
 
 A *group* is one material (a palette color, or one exact color when the mesh has no palette). A *piece* is an
-edge-connected set of faces of one group, merged into one polygon with ``shapely.coverage_union_all`` (exact on
-a valid mesh: the faces share their vertices bit for bit). Two faces of one color that touch only at a vertex
-are two pieces: a sheet cannot hold together through a point.
+edge-connected set of faces of one group, merged into one polygon with ``shapely.coverage_union_all``
+(exact on a valid mesh: the faces share their vertices bit for bit). Two faces of one color that touch only
+at a vertex are two pieces: a sheet cannot hold together through a point.
 
 Examples
 --------
@@ -176,10 +176,8 @@ def polyline_edges(lines: list[np.ndarray]) -> np.ndarray:
     return np.sort(np.concatenate([np.stack([ln[:-1], ln[1:]], axis=1) for ln in lines]), axis=1)
 
 
-# -- SVG ----------------------------------------------------------------------------------------------------------
-SVG_NS = (
-    'xmlns="http://www.w3.org/2000/svg" xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape"'
-)
+# -- SVG ---------------------------------------------------------------------------------------------------
+SVG_NS = 'xmlns="http://www.w3.org/2000/svg" xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape"'
 
 
 def num(x: float) -> str:
@@ -201,8 +199,9 @@ def polygon_d(poly) -> str:
     return "".join(path_d(r.coords) for r in rings)
 
 
-def svg_document(width_mm: float, height_mm: float, body: list[str], ns: str = "", origin=(0.0, 0.0),
-                 title: str = "") -> str:
+def svg_document(
+    width_mm: float, height_mm: float, body: list[str], ns: str = "", origin=(0.0, 0.0), title: str = ""
+) -> str:
     """An SVG whose user unit is one millimetre (width/height in mm, viewBox in mm)."""
     x0, y0 = origin
     head = (
@@ -214,13 +213,18 @@ def svg_document(width_mm: float, height_mm: float, body: list[str], ns: str = "
 
 
 def layer(label: str, items: list[str], attrs: str = "") -> list[str]:
-    return [f'<g inkscape:groupmode="layer" inkscape:label={quoteattr(label)}{(" " + attrs) if attrs else ""}>',
-            *items, "</g>"]
+    return [
+        f'<g inkscape:groupmode="layer" inkscape:label={quoteattr(label)}{(" " + attrs) if attrs else ""}>',
+        *items,
+        "</g>",
+    ]
 
 
 def svg_text(x: float, y: float, text: str, size: float, fill: str) -> str:
-    return (f'<text x="{num(x)}" y="{num(y)}" font-family="sans-serif" font-size="{num(size)}" '
-            f'text-anchor="middle" dominant-baseline="central" fill="{fill}">{escape(text)}</text>')
+    return (
+        f'<text x="{num(x)}" y="{num(y)}" font-family="sans-serif" font-size="{num(size)}" '
+        f'text-anchor="middle" dominant-baseline="central" fill="{fill}">{escape(text)}</text>'
+    )
 
 
 def contrast(hx: str) -> str:
@@ -229,7 +233,7 @@ def contrast(hx: str) -> str:
     return "#000000" if 0.299 * r + 0.587 * g + 0.114 * b > 0.55 else "#ffffff"
 
 
-# -- DXF ----------------------------------------------------------------------------------------------------------
+# -- DXF ---------------------------------------------------------------------------------------------------
 def dxf_new():
     """A new ezdxf R2010 drawing in millimetres."""
     import ezdxf

@@ -34,8 +34,8 @@ import numpy as np
 
 from ..color.palette import Palette, parse_hex
 from ..errors import InputError
-from ..methods.registry import Option
 from ..mesh import Mesh
+from ..methods.registry import Option
 from . import common as C
 from . import register
 
@@ -70,15 +70,17 @@ class CrochetPlan:
         out = []
         for n, f in enumerate(self.order, 1):
             e = self.edges_cm[f]
-            out.append({
-                "piece": n,
-                "yarn": self.colors[self.label[f]],
-                "edge_1_cm": round(float(e[0]), 1),
-                "edge_2_cm": round(float(e[1]), 1),
-                "edge_3_cm": round(float(e[2]), 1),
-                "area_cm2": round(float(_area(self.vertices_mm[self.faces[f]])) / 100, 1),
-                "join_to": " ".join(str(j) for j in self.joins[f]),
-            })
+            out.append(
+                {
+                    "piece": n,
+                    "yarn": self.colors[self.label[f]],
+                    "edge_1_cm": round(float(e[0]), 1),
+                    "edge_2_cm": round(float(e[1]), 1),
+                    "edge_3_cm": round(float(e[2]), 1),
+                    "area_cm2": round(float(_area(self.vertices_mm[self.faces[f]])) / 100, 1),
+                    "join_to": " ".join(str(j) for j in self.joins[f]),
+                }
+            )
         return out
 
 
@@ -109,7 +111,9 @@ def assembly_order(mesh: Mesh, pos: np.ndarray) -> np.ndarray:
     return np.array(out, np.int64)  # a valid mesh's dual graph is connected: every face is reached
 
 
-def tapestry_grid(mesh: Mesh, colors: list[str], label: np.ndarray, cols: int, rows: int, image=None) -> np.ndarray:
+def tapestry_grid(
+    mesh: Mesh, colors: list[str], label: np.ndarray, cols: int, rows: int, image=None
+) -> np.ndarray:
     """rows×cols color group per stitch: from `image` (quantised to `colors`) or from the mesh's faces."""
     if image is not None:
         from ..image import load_image, resize
@@ -131,11 +135,15 @@ def plan(mesh: Mesh, width_mm: float, stitch_cm: float = 0.5, row_cm: float = 0.
     H = mesh.height * scale
     cols, rows = max(1, int(round(width_mm / 10 / stitch_cm))), max(1, int(round(H / 10 / row_cm)))
     if cols * rows > 25_000_000:
-        raise InputError(f"a {cols} x {rows} stitch grid is too large; give a smaller --width-mm or larger stitches")
+        raise InputError(
+            f"a {cols} x {rows} stitch grid is too large; give a smaller --width-mm or larger stitches"
+        )
     label, colors = C.groups(mesh)
     V = C.mm_vertices(mesh, scale)
     tri = V[mesh.faces]
-    edges_cm = np.stack([np.linalg.norm(tri[:, (k + 1) % 3] - tri[:, k], axis=1) for k in range(3)], axis=1) / 10
+    edges_cm = (
+        np.stack([np.linalg.norm(tri[:, (k + 1) % 3] - tri[:, k], axis=1) for k in range(3)], axis=1) / 10
+    )
     order = assembly_order(mesh, tri.mean(axis=1))
     number = np.empty(mesh.n_faces, np.int64)
     number[order] = np.arange(1, mesh.n_faces + 1)
@@ -145,8 +153,9 @@ def plan(mesh: Mesh, width_mm: float, stitch_cm: float = 0.5, row_cm: float = 0.
         joins[late].append(int(number[early]))
     joins = [sorted(j) for j in joins]
     grid = tapestry_grid(mesh, colors, label, cols, rows, image)
-    return CrochetPlan(width_mm, H, colors, label, order, number, edges_cm, joins, grid, stitch_cm, row_cm, V,
-                       mesh.faces)
+    return CrochetPlan(
+        width_mm, H, colors, label, order, number, edges_cm, joins, grid, stitch_cm, row_cm, V, mesh.faces
+    )
 
 
 def chart_svg(p: CrochetPlan) -> str:
@@ -154,12 +163,20 @@ def chart_svg(p: CrochetPlan) -> str:
     sw = C.num(0.0015 * p.width_mm + 0.2)
     for f in p.order:
         hx = p.colors[p.label[f]]
-        body.append(f'<path fill="{hx}" stroke="#000000" stroke-width="{sw}" stroke-linejoin="round" '
-                    f'd="{C.path_d(p.vertices_mm[p.faces[f]])}"/>')
+        body.append(
+            f'<path fill="{hx}" stroke="#000000" stroke-width="{sw}" stroke-linejoin="round" '
+            f'd="{C.path_d(p.vertices_mm[p.faces[f]])}"/>'
+        )
     for f in p.order:
         x, y, r = _incircle(p.vertices_mm[p.faces[f]])
-        body.append(C.svg_text(x, y, str(p.number[f]), float(np.clip(r * 0.9, 0.8, 30)), C.contrast(p.colors[p.label[f]])))
-    return C.svg_document(p.width_mm, p.height_mm, body, title="lowpoly crochet chart (piece numbers = assembly order)")
+        body.append(
+            C.svg_text(
+                x, y, str(p.number[f]), float(np.clip(r * 0.9, 0.8, 30)), C.contrast(p.colors[p.label[f]])
+            )
+        )
+    return C.svg_document(
+        p.width_mm, p.height_mm, body, title="lowpoly crochet chart (piece numbers = assembly order)"
+    )
 
 
 def _incircle(t: np.ndarray) -> tuple[float, float, float]:
@@ -196,8 +213,11 @@ def write_pdf(p: CrochetPlan, path: Path, page: str = "a4") -> None:
     # chart
     k = min((PW - 2 * margin) / p.width_mm, (PH - 3 * margin) / p.height_mm)
     c.setFont("Helvetica-Bold", 12)
-    c.drawCentredString(PW * mm / 2, (PH - margin + 2) * mm,
-                        f"Crochet chart {p.width_mm / 10:.0f} x {p.height_mm / 10:.0f} cm, {len(p.order)} pieces")
+    c.drawCentredString(
+        PW * mm / 2,
+        (PH - margin + 2) * mm,
+        f"Crochet chart {p.width_mm / 10:.0f} x {p.height_mm / 10:.0f} cm, {len(p.order)} pieces",
+    )
     c.saveState()
     c.translate(margin * mm, (PH - 2 * margin) * mm)
     c.scale(k * mm, -k * mm)
@@ -237,7 +257,11 @@ def write_pdf(p: CrochetPlan, path: Path, page: str = "a4") -> None:
             c.setFillColor(_rgb("#000000"))
             c.drawString(margin * mm, y, f"{r['piece']:>4}")
             c.drawString(margin * mm + 15 * mm, y, r["yarn"])
-            c.drawString(margin * mm + 33 * mm, y, f"{r['edge_1_cm']:5.1f}  {r['edge_2_cm']:5.1f}  {r['edge_3_cm']:5.1f}")
+            c.drawString(
+                margin * mm + 33 * mm,
+                y,
+                f"{r['edge_1_cm']:5.1f}  {r['edge_2_cm']:5.1f}  {r['edge_3_cm']:5.1f}",
+            )
             c.drawString(margin * mm + 68 * mm, y, r["join_to"])
         c.showPage()
     c.save()
@@ -255,23 +279,48 @@ def write(p: CrochetPlan, folder: Path, page: str = "a4") -> None:
 
 
 OPTIONS = (
-    Option("--stitch-cm", "stitch_cm", float, 0.5, "crochet: width of one stitch (tapestry comparison)",
-           metavar="CM"),
-    Option("--row-cm", "row_cm", float, 0.5, "crochet: height of one row (tapestry comparison)", metavar="CM"),
+    Option(
+        "--stitch-cm",
+        "stitch_cm",
+        float,
+        0.5,
+        "crochet: width of one stitch (tapestry comparison)",
+        metavar="CM",
+    ),
+    Option(
+        "--row-cm", "row_cm", float, 0.5, "crochet: height of one row (tapestry comparison)", metavar="CM"
+    ),
     Option("--page", "page", str, "a4", "patchwork/crochet: PDF page size", choices=("a4", "letter")),
 )
 
 
-@register("crochet", "one crocheted piece per face: chart, edge lengths, assembly order; vs tapestry", OPTIONS)
-def run(mesh: Mesh, width_mm: float, folder: Path, *, image=None, stitch_cm: float = 0.5, row_cm: float = 0.5,
-        page: str = "a4") -> dict:
+@register(
+    "crochet", "one crocheted piece per face: chart, edge lengths, assembly order; vs tapestry", OPTIONS
+)
+def run(
+    mesh: Mesh,
+    width_mm: float,
+    folder: Path,
+    *,
+    image=None,
+    stitch_cm: float = 0.5,
+    row_cm: float = 0.5,
+    page: str = "a4",
+) -> dict:
     page = page.lower()
     if page not in ("a4", "letter"):
         raise InputError(f"unknown page size {page!r}: use a4 or letter")
     p = plan(mesh, width_mm, stitch_cm, row_cm, image)
     write(p, folder, page)
-    seam = float(sum(np.linalg.norm(p.vertices_mm[a] - p.vertices_mm[b]) for a, b in
-                     mesh.edges[mesh.edge_faces[:, 1] >= 0])) / 1000
+    seam = (
+        float(
+            sum(
+                np.linalg.norm(p.vertices_mm[a] - p.vertices_mm[b])
+                for a, b in mesh.edges[mesh.edge_faces[:, 1] >= 0]
+            )
+        )
+        / 1000
+    )
     rows, cols = p.grid.shape
     return {
         "width_cm": round(p.width_mm / 10, 2),

@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..methods.registry import Option
 from ..mesh import Mesh
+from ..methods.registry import Option
 from . import common as C
 from . import register
 
@@ -58,7 +58,7 @@ HOOPS = {  # inner sewing field in mm (common machine hoops)
 FORMATS = ("dst", "pes", "jef", "exp")
 
 
-# -- ordering --------------------------------------------------------------------------------------------------
+# -- ordering ----------------------------------------------------------------------------------------------
 def path_cover(nodes: np.ndarray, pairs: np.ndarray, pos: np.ndarray | None = None) -> list[list[int]]:
     """A vertex-disjoint path cover of the graph (`nodes`, edges `pairs`), greedy (Warnsdorff's rule).
 
@@ -117,7 +117,7 @@ def chain_nearest(seqs: list[np.ndarray], start: np.ndarray) -> list[tuple[int, 
 
 
 def euler_trails(edges: np.ndarray, coords: np.ndarray) -> tuple[list[list[int]], int]:
-    """Split an undirected edge set into the fewest trails (each edge exactly once); also the odd-vertex count.
+    """Split an undirected edge set into the fewest trails (each edge once); also the odd-vertex count.
 
     Odd vertices of each connected part are paired nearest first and joined by virtual edges; Hierholzer's
     algorithm then gives one circuit per part, which is cut at the virtual edges."""
@@ -131,7 +131,9 @@ def euler_trails(edges: np.ndarray, coords: np.ndarray) -> tuple[list[list[int]]
     idx = {int(v): k for k, v in enumerate(verts)}
     e = np.vectorize(idx.get)(edges)
     n = len(verts)
-    _, comp = connected_components(coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)), directed=False)
+    _, comp = connected_components(
+        coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)), directed=False
+    )
     deg = np.bincount(e.ravel(), minlength=n)
     odd = np.flatnonzero(deg % 2)
     all_edges = [tuple(x) for x in e.tolist()]
@@ -192,18 +194,23 @@ def euler_trails(edges: np.ndarray, coords: np.ndarray) -> tuple[list[list[int]]
     return trails, len(odd)
 
 
-# -- stitches --------------------------------------------------------------------------------------------------
+# -- stitches ----------------------------------------------------------------------------------------------
 def _split(a: np.ndarray, b: np.ndarray, max_len: float, phase: float) -> np.ndarray:
-    """Points from a to b (a excluded, b included), steps ≤ max_len, the first step shortened by `phase`."""
+    """Points from a to b (a excluded, b included), steps ≤ max_len, the first step shortened by `phase`
+    (staggering); a tiny last step is avoided by halving the last two."""
     L = float(np.linalg.norm(b - a))
     if L <= max_len:
         return b[None]
     first = max_len * (1 - phase) if phase > 0 else max_len
-    ts = np.arange(first, L - 0.25 * max_len, max_len) / L
-    return np.vstack([a + np.outer(ts, b - a), b[None]])
+    ts = np.arange(first, L, max_len)
+    if L - ts[-1] < 0.2 * max_len:
+        ts[-1] = ((ts[-2] if len(ts) > 1 else 0.0) + L) / 2
+    return np.vstack([a + np.outer(ts / L, b - a), b[None]])
 
 
-def fill_triangle(apex, b, c, spacing: float, max_len: float, end_at_c: bool, staggers: int = 4) -> np.ndarray:
+def fill_triangle(
+    apex, b, c, spacing: float, max_len: float, end_at_c: bool, staggers: int = 4
+) -> np.ndarray:
     """Tatami rows parallel to edge b–c, swept from `apex` towards it, ending beside c (or b)."""
     apex, b, c = (np.asarray(p, float) for p in (apex, b, c))
     bc = c - b
@@ -241,7 +248,7 @@ def dedupe(pts: np.ndarray, min_len: float) -> np.ndarray:
 
 def running(line: np.ndarray, length: float) -> np.ndarray:
     out = [line[:1]]
-    for a, b in zip(line[:-1], line[1:]):
+    for a, b in zip(line[:-1], line[1:], strict=False):
         out.append(_split(a, b, length, 0.0))
     return np.vstack(out)
 
@@ -322,9 +329,17 @@ def _exit_geometry(tri: np.ndarray, f: int, g: int | None, faces: np.ndarray):
     return k, (k + 1) % 3, (k + 2) % 3
 
 
-def plan(mesh: Mesh, width_mm: float, row_spacing_mm: float = 0.4, stitch_mm: float = 3.0,
-         outline: str = "running", outline_color: str | None = None, satin_mm: float = 1.2,
-         hoop: str | None = None, min_stitch_mm: float = 0.3) -> EmbroideryPlan:
+def plan(
+    mesh: Mesh,
+    width_mm: float,
+    row_spacing_mm: float = 0.4,
+    stitch_mm: float = 3.0,
+    outline: str = "running",
+    outline_color: str | None = None,
+    satin_mm: float = 1.2,
+    hoop: str | None = None,
+    min_stitch_mm: float = 0.3,
+) -> EmbroideryPlan:
     """The stitch plan of `mesh` at `width_mm` wide (mm coordinates, y down)."""
     if outline not in ("none", "running", "satin"):
         raise InputError(f"unknown outline {outline!r}: use none, running or satin")
@@ -363,7 +378,9 @@ def plan(mesh: Mesh, width_mm: float, row_spacing_mm: float = 0.4, stitch_mm: fl
                 apex, b, c = tri[f][k], tri[f][kb], tri[f][kc]
                 end_at_c = True
                 if nxt is not None:  # end beside the corner where the next face's rows begin
-                    nk, _, _ = _exit_geometry(tri, nxt, path[i + 2] if i + 2 < len(path) else None, mesh.faces)
+                    nk, _, _ = _exit_geometry(
+                        tri, nxt, path[i + 2] if i + 2 < len(path) else None, mesh.faces
+                    )
                     end_at_c = not np.array_equal(tri[nxt][nk], b)
                 d = c - b
                 angles[f] = math.degrees(math.atan2(-d[1], d[0])) % 180.0
@@ -380,11 +397,17 @@ def plan(mesh: Mesh, width_mm: float, row_spacing_mm: float = 0.4, stitch_mm: fl
         cut = mesh.edges[C.boundary_edge_mask(mesh, label)]
         trails, odd = euler_trails(cut, V)
         lines = [V[t] for t in trails]
-        seqs = [running(ln, 2.5) if outline == "running" else satin(ln, satin_mm, row_spacing_mm) for ln in lines]
+        seqs = [
+            running(ln, 2.5) if outline == "running" else satin(ln, satin_mm, row_spacing_mm) for ln in lines
+        ]
         seqs = [np.clip(s, [0, 0], [width_mm, H]) for s in seqs]
         order = chain_nearest(seqs, cur)
-        block = Block(oc, "outline", [seqs[i][::-1] if rev else seqs[i] for i, rev in order],
-                      trails=[lines[i][::-1] if rev else lines[i] for i, rev in order])
+        block = Block(
+            oc,
+            "outline",
+            [seqs[i][::-1] if rev else seqs[i] for i, rev in order],
+            trails=[lines[i][::-1] if rev else lines[i] for i, rev in order],
+        )
         blocks.append(block)
     opts = dict(row_spacing_mm=row_spacing_mm, stitch_mm=stitch_mm, outline=outline, satin_mm=satin_mm)
     return EmbroideryPlan(width_mm, H, colors, blocks, oc, odd, angles, fits, opts)
@@ -397,6 +420,7 @@ def _luma(hx: str) -> float:
 
 def hoop_check(width_mm: float, height_mm: float, hoop: str | None) -> str | None:
     """The hoop that holds the design: the one asked for (InputError when too small) or the smallest."""
+
     def fits(name):
         w, h = HOOPS[name]
         return (width_mm <= w and height_mm <= h) or (width_mm <= h and height_mm <= w)
@@ -406,14 +430,16 @@ def hoop_check(width_mm: float, height_mm: float, hoop: str | None) -> str | Non
             raise InputError(f"unknown hoop {hoop!r}: use one of {', '.join(HOOPS)}")
         if not fits(hoop):
             w, h = HOOPS[hoop]
-            raise InputError(f"the {width_mm:.0f} x {height_mm:.0f} mm design does not fit the {hoop} hoop "
-                             f"({w:.0f} x {h:.0f} mm); give a smaller --width-mm or a larger --hoop")
+            raise InputError(
+                f"the {width_mm:.0f} x {height_mm:.0f} mm design does not fit the {hoop} hoop "
+                f"({w:.0f} x {h:.0f} mm); give a smaller --width-mm or a larger --hoop"
+            )
         return hoop
     ok = [n for n in sorted(HOOPS, key=lambda n: HOOPS[n][0] * HOOPS[n][1]) if fits(n)]
     return ok[0] if ok else None
 
 
-# -- writing ------------------------------------------------------------------------------------------------------
+# -- writing -----------------------------------------------------------------------------------------------
 def pattern(p: EmbroideryPlan, trim_mm: float = 3.0):
     """The pyembroidery EmbPattern of the plan (units of 0.1 mm)."""
     import pyembroidery as pe
@@ -462,19 +488,32 @@ def inkstitch_svg(p: EmbroideryPlan, mesh: Mesh) -> str:
                         f'inkstitch:fill_method="auto_fill" inkstitch:angle="{p.angles[f]:.1f}" '
                         f'inkstitch:row_spacing_mm="{o["row_spacing_mm"]:g}" '
                         f'inkstitch:max_stitch_length_mm="{o["stitch_mm"]:g}" inkstitch:fill_underlay="true" '
-                        f'inkstitch:staggers="4"/>')
+                        f'inkstitch:staggers="4"/>'
+                    )
         else:
             sat = o["outline"] == "satin"
             width = o["satin_mm"] if sat else 0.3
-            method = ('inkstitch:stroke_method="zigzag_stitch" '
-                      f'inkstitch:zigzag_spacing_mm="{o["row_spacing_mm"]:g}"') if sat else \
-                ('inkstitch:stroke_method="running_stitch" inkstitch:running_stitch_length_mm="2.5"')
+            method = (
+                (
+                    'inkstitch:stroke_method="zigzag_stitch" '
+                    f'inkstitch:zigzag_spacing_mm="{o["row_spacing_mm"]:g}"'
+                )
+                if sat
+                else ('inkstitch:stroke_method="running_stitch" inkstitch:running_stitch_length_mm="2.5"')
+            )
             for line in b.trails:  # the trail itself; Ink/Stitch makes the stitches
-                items.append(f'<path fill="none" stroke="{b.color}" stroke-width="{width:g}" stroke-linejoin="round" '
-                             f'd="{C.path_d(line, closed=False)}" {method}/>')
+                items.append(
+                    f'<path fill="none" stroke="{b.color}" stroke-width="{width:g}" stroke-linejoin="round" '
+                    f'd="{C.path_d(line, closed=False)}" {method}/>'
+                )
         body += C.layer(f"{bi + 1:02d} {b.kind} {b.color}", items)
-    return C.svg_document(p.width_mm, p.height_mm, body, ns='xmlns:inkstitch="http://inkstitch.org/namespace"',
-                          title="lowpoly embroidery for Ink/Stitch")
+    return C.svg_document(
+        p.width_mm,
+        p.height_mm,
+        body,
+        ns='xmlns:inkstitch="http://inkstitch.org/namespace"',
+        title="lowpoly embroidery for Ink/Stitch",
+    )
 
 
 def write(p: EmbroideryPlan, mesh: Mesh, folder: Path, formats=FORMATS) -> None:
@@ -509,24 +548,62 @@ def naive_jumps(mesh: Mesh) -> int:
     n = 0
     for g in range(len(colors)):
         fs = np.flatnonzero(label == g)
-        n += 1 + sum((min(a, b), max(a, b)) not in adj for a, b in zip(fs[:-1], fs[1:]))
+        n += 1 + sum((min(a, b), max(a, b)) not in adj for a, b in zip(fs[:-1], fs[1:], strict=False))
     return n - 1
 
 
 OPTIONS = (
-    Option("--hoop", "hoop", str, None, "embroidery: hoop to check against (default: report the smallest that fits)",
-           choices=tuple(HOOPS)),
-    Option("--outline", "outline", str, "running", "embroidery: outline stitch", choices=("none", "running", "satin")),
-    Option("--outline-color", "outline_color", str, None, "embroidery: outline thread (default: darkest color)",
-           metavar="HEX"),
-    Option("--row-spacing-mm", "row_spacing_mm", float, 0.4, "embroidery: distance between fill rows", metavar="MM"),
+    Option(
+        "--hoop",
+        "hoop",
+        str,
+        None,
+        "embroidery: hoop to check against (default: report the smallest that fits)",
+        choices=tuple(HOOPS),
+    ),
+    Option(
+        "--outline",
+        "outline",
+        str,
+        "running",
+        "embroidery: outline stitch",
+        choices=("none", "running", "satin"),
+    ),
+    Option(
+        "--outline-color",
+        "outline_color",
+        str,
+        None,
+        "embroidery: outline thread (default: darkest color)",
+        metavar="HEX",
+    ),
+    Option(
+        "--row-spacing-mm",
+        "row_spacing_mm",
+        float,
+        0.4,
+        "embroidery: distance between fill rows",
+        metavar="MM",
+    ),
     Option("--stitch-mm", "stitch_mm", float, 3.0, "embroidery: longest fill stitch", metavar="MM"),
 )
 
 
-@register("embroidery", "machine files (DST, PES, JEF, EXP) and an Ink/Stitch SVG, jump-minimised order", OPTIONS)
-def run(mesh: Mesh, width_mm: float, folder: Path, *, image=None, hoop: str | None = None, outline: str = "running",
-        outline_color: str | None = None, row_spacing_mm: float = 0.4, stitch_mm: float = 3.0) -> dict:
+@register(
+    "embroidery", "machine files (DST, PES, JEF, EXP) and an Ink/Stitch SVG, jump-minimised order", OPTIONS
+)
+def run(
+    mesh: Mesh,
+    width_mm: float,
+    folder: Path,
+    *,
+    image=None,
+    hoop: str | None = None,
+    outline: str = "running",
+    outline_color: str | None = None,
+    row_spacing_mm: float = 0.4,
+    stitch_mm: float = 3.0,
+) -> dict:
     if outline_color is not None:
         from .mosaic import _color
 
@@ -542,7 +619,8 @@ def run(mesh: Mesh, width_mm: float, folder: Path, *, image=None, hoop: str | No
         "stitches": p.stitches,
         "color_changes": p.color_changes,
         "jumps": p.jumps,
-        "jumps_if_faces_in_index_order": naive_jumps(mesh) + sum(len(b.seqs) for b in p.blocks if b.kind == "outline"),
+        "jumps_if_faces_in_index_order": naive_jumps(mesh)
+        + sum(len(b.seqs) for b in p.blocks if b.kind == "outline"),
         "fill_paths_per_color": fill_paths,
         "outline": outline,
         "outline_trails": sum(len(b.seqs) for b in p.blocks if b.kind == "outline"),

@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..methods.registry import Option
 from ..mesh import Mesh
+from ..methods.registry import Option
 from . import common as C
 from . import register
 
@@ -69,13 +69,15 @@ class MosaicPlan:
         rows = []
         for g, hx in enumerate(self.colors):
             ps = [p for p in self.pieces if p.group == g]
-            rows.append({
-                "color": hx,
-                "pieces": len(ps),
-                "numbers": f"{ps[0].number}-{ps[-1].number}" if ps else "",
-                "area_cm2": round(sum(p.area for p in ps) / 100.0, 2),
-                "largest_piece_mm": _largest(ps),
-            })
+            rows.append(
+                {
+                    "color": hx,
+                    "pieces": len(ps),
+                    "numbers": f"{ps[0].number}-{ps[-1].number}" if ps else "",
+                    "area_cm2": round(sum(p.area for p in ps) / 100.0, 2),
+                    "largest_piece_mm": _largest(ps),
+                }
+            )
         return rows
 
 
@@ -93,8 +95,9 @@ def plan(mesh: Mesh, width_mm: float) -> MosaicPlan:
     ps = C.pieces(mesh, scale)
     owner = C.piece_of_face(mesh, ps)
     cut = mesh.edges[C.boundary_edge_mask(mesh, owner)]
-    return MosaicPlan(width_mm, mesh.height * scale, scale, colors, ps, C.chain(cut), C.mm_vertices(mesh, scale),
-                      cut)
+    return MosaicPlan(
+        width_mm, mesh.height * scale, scale, colors, ps, C.chain(cut), C.mm_vertices(mesh, scale), cut
+    )
 
 
 def _numbers_svg(p: MosaicPlan, color: str, size_mm: float | None) -> list[str]:
@@ -106,20 +109,32 @@ def _numbers_svg(p: MosaicPlan, color: str, size_mm: float | None) -> list[str]:
     return out
 
 
-def write(p: MosaicPlan, folder: Path, cut_color: str = "#ff0000", engrave_color: str = "#0000ff",
-          numbers: bool = True, text_mm: float | None = None) -> None:
+def write(
+    p: MosaicPlan,
+    folder: Path,
+    cut_color: str = "#ff0000",
+    engrave_color: str = "#0000ff",
+    numbers: bool = True,
+    text_mm: float | None = None,
+) -> None:
     W, H = p.width_mm, p.height_mm
     stroke = f'fill="none" stroke="{cut_color}" stroke-width="{HAIRLINE_MM}" stroke-linejoin="round"'
     nums = C.layer("engrave", _numbers_svg(p, engrave_color, text_mm)) if numbers else []
     cut = [f'<path d="{C.path_d(c, closed=False)}"/>' for c in p.cut_coords()]
     (folder / "mosaic-cut.svg").write_text(
-        C.svg_document(W, H, C.layer("cut", cut, stroke) + nums, title="lowpoly mosaic cut file"))
+        C.svg_document(W, H, C.layer("cut", cut, stroke) + nums, title="lowpoly mosaic cut file")
+    )
     body = []
     for g, hx in enumerate(p.colors):
-        items = [f'<path fill="{hx}" fill-opacity="0.35" fill-rule="evenodd" d="{C.polygon_d(x.polygon)}"/>'
-                 for x in p.pieces if x.group == g]
+        items = [
+            f'<path fill="{hx}" fill-opacity="0.35" fill-rule="evenodd" d="{C.polygon_d(x.polygon)}"/>'
+            for x in p.pieces
+            if x.group == g
+        ]
         body += C.layer(f"{g + 1:02d} {hx}", items, f'stroke="{cut_color}" stroke-width="{HAIRLINE_MM}"')
-    (folder / "mosaic.svg").write_text(C.svg_document(W, H, body + nums, title="lowpoly mosaic pieces by color"))
+    (folder / "mosaic.svg").write_text(
+        C.svg_document(W, H, body + nums, title="lowpoly mosaic pieces by color")
+    )
 
     for name, by_color in (("mosaic-cut.dxf", False), ("mosaic.dxf", True)):
         doc = C.dxf_new()
@@ -157,18 +172,39 @@ def _color(text: str) -> str:
 
 
 OPTIONS = (
-    Option("--cut-color", "cut_color", _color, "#ff0000", "stroke color of cut lines (laser: red = cut)",
-           metavar="HEX"),
-    Option("--engrave-color", "engrave_color", _color, "#0000ff", "color of engraved piece numbers",
-           metavar="HEX"),
+    Option(
+        "--cut-color",
+        "cut_color",
+        _color,
+        "#ff0000",
+        "stroke color of cut lines (laser: red = cut)",
+        metavar="HEX",
+    ),
+    Option(
+        "--engrave-color",
+        "engrave_color",
+        _color,
+        "#0000ff",
+        "color of engraved piece numbers",
+        metavar="HEX",
+    ),
     Option("--no-numbers", "no_numbers", None, False, "leave out the piece numbers", action="store_true"),
 )
 
 
-@register("mosaic", "merged same-color pieces, a cut file with every shared edge once, bill of materials",
-          OPTIONS)
-def run(mesh: Mesh, width_mm: float, folder: Path, *, image=None, cut_color: str = "#ff0000",
-        engrave_color: str = "#0000ff", no_numbers: bool = False) -> dict:
+@register(
+    "mosaic", "merged same-color pieces, a cut file with every shared edge once, bill of materials", OPTIONS
+)
+def run(
+    mesh: Mesh,
+    width_mm: float,
+    folder: Path,
+    *,
+    image=None,
+    cut_color: str = "#ff0000",
+    engrave_color: str = "#0000ff",
+    no_numbers: bool = False,
+) -> dict:
     p = plan(mesh, width_mm)
     write(p, folder, cut_color=_color(cut_color), engrave_color=_color(engrave_color), numbers=not no_numbers)
     return {

@@ -37,8 +37,8 @@ import numpy as np
 import shapely
 
 from ..errors import InputError
-from ..methods.registry import Option
 from ..mesh import Mesh
+from ..methods.registry import Option
 from . import common as C
 from . import register
 
@@ -64,33 +64,39 @@ class PatchworkPlan:
 
     def cutting_list(self) -> list[dict]:
         rows = []
-        for p, cut in zip(self.patches, self.cut_pieces):
+        for p, cut in zip(self.patches, self.cut_pieces, strict=True):
             x0, y0, x1, y1 = cut.bounds
-            rows.append({
-                "patch": p.number,
-                "fabric": fabric_letter(p.group),
-                "color": self.colors[p.group],
-                "faces": len(p.faces),
-                "finished_area_cm2": round(p.area / 100, 2),
-                "cut_area_cm2": round(cut.area / 100, 2),
-                "cut_size_mm": f"{x1 - x0:.0f}x{y1 - y0:.0f}",
-                "seam_length_mm": round(p.polygon.length, 1),
-            })
+            rows.append(
+                {
+                    "patch": p.number,
+                    "fabric": fabric_letter(p.group),
+                    "color": self.colors[p.group],
+                    "faces": len(p.faces),
+                    "finished_area_cm2": round(p.area / 100, 2),
+                    "cut_area_cm2": round(cut.area / 100, 2),
+                    "cut_size_mm": f"{x1 - x0:.0f}x{y1 - y0:.0f}",
+                    "seam_length_mm": round(p.polygon.length, 1),
+                }
+            )
         return rows
 
     def per_fabric(self) -> list[dict]:
         out = []
         for g, hx in enumerate(self.colors):
             idx = [k for k, p in enumerate(self.patches) if p.group == g]
-            out.append({
-                "fabric": fabric_letter(g),
-                "color": hx,
-                "patches": len(idx),
-                "numbers": ", ".join(str(self.patches[k].number) for k in idx),
-                "cut_area_cm2": round(sum(self.cut_pieces[k].area for k in idx) / 100, 1),
-                # bounding boxes + 10 %: what to buy when the pieces are cut as laid out on the fabric
-                "fabric_needed_cm2": round(1.1 * sum(_bbox_area(self.cut_pieces[k]) for k in idx) / 100, 1),
-            })
+            out.append(
+                {
+                    "fabric": fabric_letter(g),
+                    "color": hx,
+                    "patches": len(idx),
+                    "numbers": ", ".join(str(self.patches[k].number) for k in idx),
+                    "cut_area_cm2": round(sum(self.cut_pieces[k].area for k in idx) / 100, 1),
+                    # bounding boxes + 10 %: what to buy when the pieces are cut as laid out on the fabric
+                    "fabric_needed_cm2": round(
+                        1.1 * sum(_bbox_area(self.cut_pieces[k]) for k in idx) / 100, 1
+                    ),
+                }
+            )
         return out
 
 
@@ -109,7 +115,7 @@ def _shelf_pack(boxes: list[tuple[float, float]], groups: list[int], width: floa
     off = np.zeros((len(boxes), 2))
     x = y = shelf = 0.0
     last = None
-    for k, ((w, h), g) in enumerate(zip(boxes, groups)):
+    for k, ((w, h), g) in enumerate(zip(boxes, groups, strict=True)):
         if last is not None and (g != last or x + w > width):
             x, y, shelf = 0.0, y + shelf + gap + (2 * gap if g != last else 0), 0.0
         off[k] = x, y
@@ -119,10 +125,13 @@ def _shelf_pack(boxes: list[tuple[float, float]], groups: list[int], width: floa
     return off, y + shelf
 
 
-def plan(mesh: Mesh, width_mm: float, seam_mm: float = SEAM_MM, mitre_limit: float = 2.0,
-         gap_mm: float = 8.0) -> PatchworkPlan:
+def plan(
+    mesh: Mesh, width_mm: float, seam_mm: float = SEAM_MM, mitre_limit: float = 2.0, gap_mm: float = 8.0
+) -> PatchworkPlan:
     if not np.isfinite(seam_mm) or seam_mm < 0:
-        raise InputError(f"the seam allowance must be a non-negative number of mm (1/4 in = 6.35), got {seam_mm!r}")
+        raise InputError(
+            f"the seam allowance must be a non-negative number of mm (1/4 in = 6.35), got {seam_mm!r}"
+        )
     scale = width_mm / mesh.width
     _, colors = C.groups(mesh)
     patches = C.pieces(mesh, scale)
@@ -134,20 +143,24 @@ def plan(mesh: Mesh, width_mm: float, seam_mm: float = SEAM_MM, mitre_limit: flo
     return PatchworkPlan(width_mm, mesh.height * scale, seam_mm, colors, patches, cuts, off, (lw, lh))
 
 
-# -- SVG ------------------------------------------------------------------------------------------------------------
+# -- SVG ---------------------------------------------------------------------------------------------------
 def _label(p: C.Piece) -> str:
     return f"{p.number}{fabric_letter(p.group)}"
 
 
 def templates_svg(pp: PatchworkPlan) -> str:
     body = []
-    for p, cut, (dx, dy) in zip(pp.patches, pp.cut_pieces, pp.offsets):
+    for p, cut, (dx, dy) in zip(pp.patches, pp.cut_pieces, pp.offsets, strict=True):
         hx = pp.colors[p.group]
         t = shapely.affinity.translate
-        body.append(f'<path fill="{hx}" fill-opacity="0.25" stroke="#000000" stroke-width="0.3" fill-rule="evenodd" '
-                    f'd="{C.polygon_d(t(cut, dx, dy))}"/>')
-        body.append(f'<path fill="none" stroke="#000000" stroke-width="0.2" stroke-dasharray="2,1.5" '
-                    f'd="{C.polygon_d(t(p.polygon, dx, dy))}"/>')
+        body.append(
+            f'<path fill="{hx}" fill-opacity="0.25" stroke="#000000" stroke-width="0.3" fill-rule="evenodd" '
+            f'd="{C.polygon_d(t(cut, dx, dy))}"/>'
+        )
+        body.append(
+            f'<path fill="none" stroke="#000000" stroke-width="0.2" stroke-dasharray="2,1.5" '
+            f'd="{C.polygon_d(t(p.polygon, dx, dy))}"/>'
+        )
         x, y, r = p.label_point()
         body.append(C.svg_text(x + dx, y + dy, _label(p), float(np.clip(r * 0.7, 2.0, 10.0)), "#000000"))
     w, h = pp.layout_size
@@ -158,15 +171,19 @@ def assembly_svg(pp: PatchworkPlan) -> str:
     body = []
     for p in pp.patches:
         hx = pp.colors[p.group]
-        body.append(f'<path fill="{hx}" stroke="#000000" stroke-width="{C.num(0.0015 * pp.width_mm + 0.2)}" '
-                    f'fill-rule="evenodd" d="{C.polygon_d(p.polygon)}"/>')
+        body.append(
+            f'<path fill="{hx}" stroke="#000000" stroke-width="{C.num(0.0015 * pp.width_mm + 0.2)}" '
+            f'fill-rule="evenodd" d="{C.polygon_d(p.polygon)}"/>'
+        )
     for p in pp.patches:
         x, y, r = p.label_point()
-        body.append(C.svg_text(x, y, _label(p), float(np.clip(r * 0.8, 1.5, 12.0)), C.contrast(pp.colors[p.group])))
+        body.append(
+            C.svg_text(x, y, _label(p), float(np.clip(r * 0.8, 1.5, 12.0)), C.contrast(pp.colors[p.group]))
+        )
     return C.svg_document(pp.width_mm, pp.height_mm, body, title="lowpoly patchwork assembly diagram")
 
 
-# -- PDF ------------------------------------------------------------------------------------------------------------
+# -- PDF ---------------------------------------------------------------------------------------------------
 def _rgb(hx: str):
     from reportlab.lib.colors import Color
 
@@ -226,8 +243,14 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
     # page 1: assembly diagram and fabric legend
     c.saveState()
     frame()
-    _text(c, PW / 2, margin + 2, f"Patchwork {pp.width_mm:.0f} x {pp.height_mm:.0f} mm - assembly diagram", 5,
-          font="Helvetica-Bold")
+    _text(
+        c,
+        PW / 2,
+        margin + 2,
+        f"Patchwork {pp.width_mm:.0f} x {pp.height_mm:.0f} mm - assembly diagram",
+        5,
+        font="Helvetica-Bold",
+    )
     avail = (PW - 2 * margin, PH * 0.62)
     k = min(avail[0] / pp.width_mm, avail[1] / pp.height_mm)
     ox, oy = (PW - k * pp.width_mm) / 2, margin + 8
@@ -253,8 +276,12 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
         c.translate(margin + 9, y)
         c.scale(1, -1)
         c.setFont("Helvetica", 3.2)
-        c.drawString(0, -1.1, f"fabric {f['fabric']}  {f['color']}  {f['patches']} patches, "
-                     f"about {f['fabric_needed_cm2'] / 100:.2f} dm2")
+        c.drawString(
+            0,
+            -1.1,
+            f"fabric {f['fabric']}  {f['color']}  {f['patches']} patches, "
+            f"about {f['fabric_needed_cm2'] / 100:.2f} dm2",
+        )
         c.restoreState()
         y += 7
         if y > PH - margin:
@@ -268,7 +295,14 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
     for start in range(0, len(rows), per_col * cols):
         c.saveState()
         frame()
-        _text(c, PW / 2, margin + 2, "Cutting list (patch, fabric, cut size, finished area)", 5, font="Helvetica-Bold")
+        _text(
+            c,
+            PW / 2,
+            margin + 2,
+            "Cutting list (patch, fabric, cut size, finished area)",
+            5,
+            font="Helvetica-Bold",
+        )
         c.setFont("Helvetica", 3.0)
         for n, r in enumerate(rows[start : start + per_col * cols]):
             col, row = divmod(n, per_col)
@@ -276,8 +310,12 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
             c.saveState()
             c.translate(x, y)
             c.scale(1, -1)
-            c.drawString(0, 0, f"{r['patch']:>4}  {r['fabric']}  {r['color']}  cut {r['cut_size_mm']} mm  "
-                         f"{r['finished_area_cm2']} cm2")
+            c.drawString(
+                0,
+                0,
+                f"{r['patch']:>4}  {r['fabric']}  {r['color']}  cut {r['cut_size_mm']} mm  "
+                f"{r['finished_area_cm2']} cm2",
+            )
             c.restoreState()
         c.restoreState()
         c.showPage()
@@ -285,16 +323,34 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
     # templates at 1:1, tiled
     pw, ph = PW - 2 * margin, PH - 2 * margin - header
     origins, (nx, ny), (sx, sy) = tiles(pp.layout_size, (pw, ph), overlap_mm)
-    marks = [(i * sx + overlap_mm / 2, j * sy + f * ph) for i in range(1, nx) for j in range(ny) for f in (0.25, 0.75)]
-    marks += [(i * sx + f * pw, j * sy + overlap_mm / 2) for j in range(1, ny) for i in range(nx) for f in (0.25, 0.75)]
-    shifted = [(shapely.affinity.translate(cut, dx, dy), shapely.affinity.translate(p.polygon, dx, dy), p)
-               for p, cut, (dx, dy) in zip(pp.patches, pp.cut_pieces, pp.offsets)]
+    marks = [
+        (i * sx + overlap_mm / 2, j * sy + f * ph)
+        for i in range(1, nx)
+        for j in range(ny)
+        for f in (0.25, 0.75)
+    ]
+    marks += [
+        (i * sx + f * pw, j * sy + overlap_mm / 2)
+        for j in range(1, ny)
+        for i in range(nx)
+        for f in (0.25, 0.75)
+    ]
+    shifted = [
+        (shapely.affinity.translate(cut, dx, dy), shapely.affinity.translate(p.polygon, dx, dy), p)
+        for p, cut, (dx, dy) in zip(pp.patches, pp.cut_pieces, pp.offsets, strict=True)
+    ]
     for x0, y0, i, j in origins:
         view = shapely.box(x0, y0, x0 + pw, y0 + ph)
         c.saveState()
         frame()
-        _text(c, PW / 2, margin + 3, f"Templates page {chr(65 + j) if j < 26 else j + 1}{i + 1}  (row {j + 1} of "
-              f"{ny}, column {i + 1} of {nx}) - print at 100 %; cut on solid lines, sew on dashed lines", 3.2)
+        _text(
+            c,
+            PW / 2,
+            margin + 3,
+            f"Templates page {chr(65 + j) if j < 26 else j + 1}{i + 1}  (row {j + 1} of "
+            f"{ny}, column {i + 1} of {nx}) - print at 100 %; cut on solid lines, sew on dashed lines",
+            3.2,
+        )
         c.translate(margin, margin + header)
         c.saveState()
         clip = c.beginPath()
@@ -345,16 +401,34 @@ def write(pp: PatchworkPlan, folder: Path, page: str = "a4", overlap_mm: float =
 
 
 OPTIONS = (
-    Option("--seam-mm", "seam_mm", float, SEAM_MM, "patchwork: seam allowance (1/4 in = 6.35 mm)", metavar="MM"),
+    Option(
+        "--seam-mm", "seam_mm", float, SEAM_MM, "patchwork: seam allowance (1/4 in = 6.35 mm)", metavar="MM"
+    ),
     Option("--page", "page", str, "a4", "patchwork/crochet: PDF page size", choices=tuple(PAGES)),
-    Option("--overlap-mm", "overlap_mm", float, 15.0, "patchwork: overlap of neighbouring template pages",
-           metavar="MM"),
+    Option(
+        "--overlap-mm",
+        "overlap_mm",
+        float,
+        15.0,
+        "patchwork: overlap of neighbouring template pages",
+        metavar="MM",
+    ),
 )
 
 
-@register("patchwork", "fabric patches with seam allowance, cutting list, real-scale tiled PDF pattern", OPTIONS)
-def run(mesh: Mesh, width_mm: float, folder: Path, *, image=None, seam_mm: float = SEAM_MM, page: str = "a4",
-        overlap_mm: float = 15.0) -> dict:
+@register(
+    "patchwork", "fabric patches with seam allowance, cutting list, real-scale tiled PDF pattern", OPTIONS
+)
+def run(
+    mesh: Mesh,
+    width_mm: float,
+    folder: Path,
+    *,
+    image=None,
+    seam_mm: float = SEAM_MM,
+    page: str = "a4",
+    overlap_mm: float = 15.0,
+) -> dict:
     page = page.lower()
     if page not in PAGES:
         raise InputError(f"unknown page size {page!r}: use {' or '.join(PAGES)}")
@@ -369,8 +443,9 @@ def run(mesh: Mesh, width_mm: float, folder: Path, *, image=None, seam_mm: float
         "patches": len(pp.patches),
         "faces": mesh.n_faces,
         # every inner seam is the side of two patches; the outer border is nobody's seam
-        "seam_length_m": round((sum(p.polygon.length for p in pp.patches) - 2 * (pp.width_mm + pp.height_mm)) / 2000,
-                               2),
+        "seam_length_m": round(
+            (sum(p.polygon.length for p in pp.patches) - 2 * (pp.width_mm + pp.height_mm)) / 2000, 2
+        ),
         "page": page,
         **pdf,
         "fabrics": pp.per_fabric(),

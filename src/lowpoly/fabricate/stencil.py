@@ -30,8 +30,8 @@ import numpy as np
 import shapely
 
 from ..errors import InputError
-from ..methods.registry import Option
 from ..mesh import Mesh
+from ..methods.registry import Option
 from . import common as C
 from . import register
 from .mosaic import HAIRLINE_MM, _color
@@ -52,7 +52,11 @@ class Sheet:
     def connected(self) -> bool:
         """One piece: shapely's validity includes 'interior is connected', so holes touching each other or
         cutting a region loose fail it."""
-        return self.material.geom_type == "Polygon" and bool(self.material.is_valid) and not self.material.is_empty
+        return (
+            self.material.geom_type == "Polygon"
+            and bool(self.material.is_valid)
+            and not self.material.is_empty
+        )
 
 
 def inset_triangles(tri: np.ndarray, d: float) -> tuple[np.ndarray, np.ndarray]:
@@ -85,14 +89,17 @@ def min_bridge(holes: list, sheet: shapely.Polygon) -> float:
     return float(min(edge, dist.min()))
 
 
-def plan(mesh: Mesh, width_mm: float, bridge_mm: float = 1.5, margin_mm: float = 10.0,
-         min_hole_mm: float = 1.0) -> list[Sheet]:
+def plan(
+    mesh: Mesh, width_mm: float, bridge_mm: float = 1.5, margin_mm: float = 10.0, min_hole_mm: float = 1.0
+) -> list[Sheet]:
     """One `Sheet` per color of `mesh` at `width_mm` wide."""
     for name, v in (("bridge", bridge_mm), ("min hole", min_hole_mm)):
         if not np.isfinite(v) or v <= 0:
             raise InputError(f"the {name} width must be a positive number of mm, got {v!r}")
     if not np.isfinite(margin_mm) or margin_mm < bridge_mm / 2:
-        raise InputError(f"the margin must be at least half the bridge width ({bridge_mm / 2:g} mm), got {margin_mm!r}")
+        raise InputError(
+            f"the margin must be at least half the bridge width ({bridge_mm / 2:g} mm), got {margin_mm!r}"
+        )
     scale = width_mm / mesh.width
     H = mesh.height * scale
     label, colors = C.groups(mesh)
@@ -123,9 +130,16 @@ def write(sheets: list[Sheet], folder: Path, cut_color: str = "#ff0000") -> list
     for s in sheets:
         name = f"stencil-{s.group + 1:02d}-{s.color[1:]}"
         names.append(name)
-        (folder / f"{name}.svg").write_text(C.svg_document(
-            w, h, C.layer("cut", _sheet_svg(s, cut_color, False)), origin=(x0, y0),
-            title=f"lowpoly stencil for {s.color}: {len(s.holes)} holes, min bridge {s.min_bridge_mm:.2f} mm"))
+        (folder / f"{name}.svg").write_text(
+            C.svg_document(
+                w,
+                h,
+                C.layer("cut", _sheet_svg(s, cut_color, False)),
+                origin=(x0, y0),
+                title=f"lowpoly stencil for {s.color}: {len(s.holes)} holes, "
+                f"min bridge {s.min_bridge_mm:.2f} mm",
+            )
+        )
         doc = C.dxf_new()
         msp = doc.modelspace()
         lay = C.dxf_layer(doc, "CUT", cut_color)
@@ -139,25 +153,55 @@ def write(sheets: list[Sheet], folder: Path, cut_color: str = "#ff0000") -> list
         body += _sheet_svg(s, "#000000", True)
         body.append("</g>")
     n = len(sheets)
-    (folder / "stencils.svg").write_text(C.svg_document(n * w + (n - 1) * gap, h, body, origin=(x0, y0),
-                                                        title="lowpoly stencils, one sheet per color"))
+    (folder / "stencils.svg").write_text(
+        C.svg_document(
+            n * w + (n - 1) * gap, h, body, origin=(x0, y0), title="lowpoly stencils, one sheet per color"
+        )
+    )
     return names
 
 
 OPTIONS = (
-    Option("--bridge-mm", "bridge_mm", float, 1.5, "stencil: width of the material kept along every edge",
-           metavar="MM"),
+    Option(
+        "--bridge-mm",
+        "bridge_mm",
+        float,
+        1.5,
+        "stencil: width of the material kept along every edge",
+        metavar="MM",
+    ),
     Option("--margin-mm", "margin_mm", float, 10.0, "stencil: sheet border around the design", metavar="MM"),
-    Option("--min-hole-mm", "min_hole_mm", float, 1.0,
-           "stencil: smallest hole worth cutting (inscribed circle diameter)", metavar="MM"),
-    Option("--cut-color", "cut_color", _color, "#ff0000", "stroke color of cut lines (laser: red = cut)",
-           metavar="HEX"),
+    Option(
+        "--min-hole-mm",
+        "min_hole_mm",
+        float,
+        1.0,
+        "stencil: smallest hole worth cutting (inscribed circle diameter)",
+        metavar="MM",
+    ),
+    Option(
+        "--cut-color",
+        "cut_color",
+        _color,
+        "#ff0000",
+        "stroke color of cut lines (laser: red = cut)",
+        metavar="HEX",
+    ),
 )
 
 
 @register("stencil", "one laser-cut stencil sheet per color; the mesh edges are the bridges", OPTIONS)
-def run(mesh: Mesh, width_mm: float, folder: Path, *, image=None, bridge_mm: float = 1.5, margin_mm: float = 10.0,
-        min_hole_mm: float = 1.0, cut_color: str = "#ff0000") -> dict:
+def run(
+    mesh: Mesh,
+    width_mm: float,
+    folder: Path,
+    *,
+    image=None,
+    bridge_mm: float = 1.5,
+    margin_mm: float = 10.0,
+    min_hole_mm: float = 1.0,
+    cut_color: str = "#ff0000",
+) -> dict:
     sheets = plan(mesh, width_mm, bridge_mm, margin_mm, min_hole_mm)
     bad = [s.color for s in sheets if not s.connected]
     if bad:  # cannot happen by construction; a failure here is a bug, never a silent bad file
@@ -179,7 +223,7 @@ def run(mesh: Mesh, width_mm: float, folder: Path, *, image=None, bridge_mm: flo
                 "min_bridge_mm": round(s.min_bridge_mm, 4) if s.holes else None,
                 "open_area_cm2": round(sum(h.area for h in s.holes) / 100, 2),
             }
-            for n, s in zip(names, sheets)
+            for n, s in zip(names, sheets, strict=True)
         ],
         "min_bridge_mm": round(min(s.min_bridge_mm for s in sheets), 4),
         "all_connected": all(s.connected for s in sheets),
