@@ -83,7 +83,7 @@ def test_patchwork_files(tmp_path):
     pdf = (out / "patchwork.pdf").read_bytes()
     assert pdf.startswith(b"%PDF") and pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page ") >= 3
     p = patchwork.plan(m, 400, seam_mm=5)
-    origins, grid, _ = patchwork.tiles(p.layout_size, (215.9 - 20, 279.4 - 30), 15.0)
+    origins, grid, _ = patchwork.tiles(rep["template_layout_mm"], (215.9 - 20, 279.4 - 30), 15.0)
     assert rep["template_pages"] == len(origins)
     rows = (out / "cutting-list.csv").read_text().splitlines()
     assert len(rows) == 1 + rep["patches"]

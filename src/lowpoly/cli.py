@@ -167,10 +167,10 @@ def _fabricate_target(args):
     from .fabricate import check_out_dir, check_width, get_kind
 
     if args.fabricate is None:
-        raise InputError("--width-mm is for --fabricate KIND; add --fabricate mosaic (or stencil, patchwork, ...)")
+        raise InputError("--width-mm is for --fabricate KIND; add --fabricate mosaic (or stencil, ...)")
     get_kind(args.fabricate)
     if args.width_mm is None:
-        raise InputError(f"--fabricate {args.fabricate} needs the physical width: add --width-mm W (millimetres)")
+        raise InputError(f"--fabricate {args.fabricate} needs the physical width: add --width-mm W (in mm)")
     check_width(args.width_mm)
     first = Path(args.output[0])
     return check_out_dir(first.with_name(f"{first.stem}-{args.fabricate}"))
@@ -216,7 +216,7 @@ def _add_fabricate(sub) -> None:
     p.add_argument("-o", "--output", default=None, metavar="OUT_DIR",
                    help="folder for the files (default: MESH-KIND beside the mesh)")
     p.add_argument("--image", default=None, metavar="IMG",
-                   help="crochet: the source image, for the pixel-grid tapestry comparison (default: the mesh)")
+                   help="crochet: the source image, for the tapestry comparison (default: the mesh)")
     p.add_argument("-q", "--quiet", action="store_true", help="no summary on stderr")
     p.set_defaults(func=_cmd_fabricate, owners=_kind_flags(p))
 
@@ -247,7 +247,8 @@ def _cmd_fabricate(args) -> int:
     report = fabricate(mesh, kind.name, args.width_mm, out, image=args.image, **options)
     if not args.quiet:
         skip = {"kind", "files", "bill_of_materials", "sheets", "fabrics", "fill_paths_per_color", "threads"}
-        summary = ", ".join(f"{k} {v}" for k, v in report.items() if k not in skip and not isinstance(v, (list, dict)))
+        flat = {k: v for k, v in report.items() if k not in skip and not isinstance(v, (list, dict))}
+        summary = ", ".join(f"{k} {v}" for k, v in flat.items())
         print(f"{kind.name}: {summary} -> {out}/ ({len(report['files'])} files)", file=sys.stderr)
     return 0
 

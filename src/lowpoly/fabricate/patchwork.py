@@ -43,6 +43,7 @@ from . import common as C
 from . import register
 
 PAGES = {"a4": (210.0, 297.0), "letter": (215.9, 279.4)}
+PDF_MARGIN_MM = 10.0
 SEAM_MM = 6.35  # 1/4 inch
 
 
@@ -126,7 +127,12 @@ def _shelf_pack(boxes: list[tuple[float, float]], groups: list[int], width: floa
 
 
 def plan(
-    mesh: Mesh, width_mm: float, seam_mm: float = SEAM_MM, mitre_limit: float = 2.0, gap_mm: float = 8.0
+    mesh: Mesh,
+    width_mm: float,
+    seam_mm: float = SEAM_MM,
+    mitre_limit: float = 2.0,
+    gap_mm: float = 8.0,
+    layout_width_mm: float | None = None,
 ) -> PatchworkPlan:
     if not np.isfinite(seam_mm) or seam_mm < 0:
         raise InputError(
@@ -137,8 +143,12 @@ def plan(
     patches = C.pieces(mesh, scale)
     cuts = [grow(p.polygon, seam_mm, mitre_limit) if seam_mm > 0 else p.polygon for p in patches]
     boxes = [(c.bounds[2] - c.bounds[0], c.bounds[3] - c.bounds[1]) for c in cuts]
-    lw = max(width_mm, max(b[0] for b in boxes))
-    off, lh = _shelf_pack(boxes, [p.group for p in patches], lw, gap_mm)
+    lw = max(layout_width_mm or width_mm, max(b[0] for b in boxes))
+    # tallest first within each fabric: shelves waste less paper
+    order = sorted(range(len(cuts)), key=lambda k: (patches[k].group, -boxes[k][1]))
+    packed, lh = _shelf_pack([boxes[k] for k in order], [patches[k].group for k in order], lw, gap_mm)
+    off = np.zeros_like(packed)
+    off[order] = packed
     off = off - np.array([[c.bounds[0], c.bounds[1]] for c in cuts])  # bbox corner → slot corner
     return PatchworkPlan(width_mm, mesh.height * scale, seam_mm, colors, patches, cuts, off, (lw, lh))
 
@@ -232,7 +242,7 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
     from reportlab.pdfgen import canvas
 
     PW, PH = PAGES[page]
-    margin, header = 10.0, 10.0
+    margin, header = PDF_MARGIN_MM, 10.0
     c = canvas.Canvas(str(path), pagesize=(PW * mm, PH * mm))
     c.setTitle("lowpoly patchwork pattern")
 
@@ -370,6 +380,18 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
             c.setDash()
             x, y, r = p.label_point()
             dx, dy = pp.offsets[p.number - 1]
+            inner = view.buffer(-(overlap_mm + 3.0))  # clear of the overlap strips
+            if not inner.contains(shapely.Point(x + dx, y + dy)):  # label the part on this page instead
+                part = seam.intersection(inner)
+                if part.is_empty or part.area < 1.0:
+                    continue
+                if part.geom_type != "Polygon":
+                    part = max(part.geoms, key=lambda g: g.area) if hasattr(part, "geoms") else part
+                if part.geom_type != "Polygon":
+                    continue
+                circle = shapely.get_coordinates(shapely.maximum_inscribed_circle(part, 0.5))
+                x, y = circle[0] - (dx, dy)
+                r = float(np.linalg.norm(circle[1] - circle[0]))
             _text(c, x + dx, y + dy, _label(p), float(np.clip(r * 0.7, 2.5, 10.0)))
         c.setLineWidth(0.25)
         for mx, my in marks:
@@ -434,7 +456,9 @@ def run(
         raise InputError(f"unknown page size {page!r}: use {' or '.join(PAGES)}")
     if not np.isfinite(overlap_mm) or not 0 <= overlap_mm <= 50:
         raise InputError(f"the page overlap must be between 0 and 50 mm, got {overlap_mm!r}")
-    pp = plan(mesh, width_mm, seam_mm)
+    # lay the templates out a whole number of pages wide, so no column of pages is nearly empty
+    step = PAGES[page][0] - 2 * PDF_MARGIN_MM - overlap_mm
+    pp = plan(mesh, width_mm, seam_mm, layout_width_mm=max(1, int(width_mm // step)) * step + overlap_mm)
     pdf = write(pp, folder, page, overlap_mm)
     return {
         "width_mm": round(pp.width_mm, 3),
@@ -447,6 +471,7 @@ def run(
             (sum(p.polygon.length for p in pp.patches) - 2 * (pp.width_mm + pp.height_mm)) / 2000, 2
         ),
         "page": page,
+        "template_layout_mm": [round(pp.layout_size[0], 2), round(pp.layout_size[1], 2)],
         **pdf,
         "fabrics": pp.per_fabric(),
     }
