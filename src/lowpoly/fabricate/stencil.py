@@ -219,12 +219,18 @@ def run(
                 "color": s.color,
                 "holes": len(s.holes),
                 "faces_too_small": int(len(s.skipped)),
+                "uncut_area_cm2": round(
+                    float(mesh.areas[s.skipped].sum()) * (width_mm / mesh.width) ** 2 / 100, 2
+                ),
                 "connected": s.connected,
                 "min_bridge_mm": round(s.min_bridge_mm, 4) if s.holes else None,
                 "open_area_cm2": round(sum(h.area for h in s.holes) / 100, 2),
             }
             for n, s in zip(names, sheets, strict=True)
         ],
-        "min_bridge_mm": round(min(s.min_bridge_mm for s in sheets), 4),
+        # None when no face is large enough for a hole (nothing to bridge)
+        "min_bridge_mm": round(min(s.min_bridge_mm for s in sheets), 4)
+        if any(s.holes for s in sheets)
+        else None,
         "all_connected": all(s.connected for s in sheets),
     }
