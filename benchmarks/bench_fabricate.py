@@ -51,7 +51,7 @@ def run(quick: bool = False) -> str:
                 st["min_bridge_mm"],
                 em["stitches"],
                 f"{em['jumps']} / {em['jumps_if_faces_in_index_order']}",
-                sum(em["fill_paths_per_color"].values()),
+                f"{sum(em['fill_paths_per_color'].values())} / {em['fill_paths_lower_bound']}",
                 em["outline_trails"],
                 f"{cr['yarn_changes_pieces_grouped_by_color']} / {cr['tapestry']['color_changes']}",
             ]
@@ -72,7 +72,7 @@ def run(quick: bool = False) -> str:
                     "stencil min bridge mm",
                     "stitches",
                     "jumps: path cover / face order",
-                    "fill paths",
+                    "fill paths / lower bound",
                     "outline trails",
                     "yarn changes: patches / tapestry",
                 ],
@@ -81,7 +81,8 @@ def run(quick: bool = False) -> str:
             "Cutting every shared edge once roughly halves the laser's path; ordering each color's faces "
             "by a path cover of the dual graph cuts the embroidery jumps well below sewing the faces in "
             "index order "
-            "(the lower bound is one path per piece, plus the outline trails); the patch-based crochet plan "
+            "(the greedy cover is within a few % of the lower bound max(1, ⌈leaves/2⌉) per piece); the "
+            "patch-based crochet plan "
             "needs only colors − 1 yarn changes against thousands for the pixel-grid tapestry of the same "
             "image and size (0.5 cm stitches).",
         ]

@@ -35,6 +35,11 @@ def test_path_cover_is_a_vertex_disjoint_cover_of_the_dual_graph(seed, smooth):
                 tuple(sorted((a, b))) in adj for a, b in zip(p[:-1], p[1:], strict=False)
             )  # consecutive faces share an edge
         assert len(paths) >= len(np.unique(comp[faces]))  # at least one path per piece
+    total = sum(
+        len(E.path_cover(np.flatnonzero(label == g), m.face_adjacency, m.centroids))
+        for g in range(len(colors))
+    )
+    assert total >= E.path_cover_lower_bound(m, label)
 
 
 def test_path_cover_of_a_strip_is_one_path():

@@ -102,6 +102,17 @@ def path_cover(nodes: np.ndarray, pairs: np.ndarray, pos: np.ndarray | None = No
     return paths
 
 
+def path_cover_lower_bound(mesh: Mesh, label: np.ndarray) -> int:
+    """No path cover of the same-color dual graph has fewer paths than this: per piece, max(1, ⌈leaves/2⌉)
+    (a face with one same-color neighbour must end a path, and a path has two ends)."""
+    adj = mesh.face_adjacency
+    same = adj[label[adj[:, 0]] == label[adj[:, 1]]]
+    comp = C.same_group_components(mesh, label)
+    deg = np.bincount(same.ravel(), minlength=mesh.n_faces)
+    leaves = np.bincount(comp, weights=(deg == 1).astype(float), minlength=comp.max() + 1)
+    return int(np.maximum(1, np.ceil(leaves / 2)).sum())
+
+
 def chain_nearest(seqs: list[np.ndarray], start: np.ndarray) -> list[tuple[int, bool]]:
     """Order point sequences nearest end first from `start`: (index, reversed) pairs."""
     left = list(range(len(seqs)))
@@ -622,6 +633,7 @@ def run(
         "jumps_if_faces_in_index_order": naive_jumps(mesh)
         + sum(len(b.seqs) for b in p.blocks if b.kind == "outline"),
         "fill_paths_per_color": fill_paths,
+        "fill_paths_lower_bound": path_cover_lower_bound(mesh, C.groups(mesh)[0]),
         "outline": outline,
         "outline_trails": sum(len(b.seqs) for b in p.blocks if b.kind == "outline"),
         "outline_odd_vertices": p.odd_vertices,
