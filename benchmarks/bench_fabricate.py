@@ -24,6 +24,7 @@ def run(quick: bool = False) -> str:
     repeat = 1 if quick else 3
     times: dict[str, list[float]] = {k: [] for k in SIZES}
     rows = []
+    cover = [0, 0]  # fill paths, lower bound (summed over images)
     for name, src in images:
         mesh = lowpoly.stylize(src, faces=FACES, palette="auto:6")
         reps = {}
@@ -43,6 +44,8 @@ def run(quick: bool = False) -> str:
                 times[kind].append(med)
                 reps[kind] = rep
         mo, st, em, cr = reps["mosaic"], reps["stencil"], reps["embroidery"], reps["crochet"]
+        cover[0] += sum(em["fill_paths_per_color"].values())
+        cover[1] += em["fill_paths_lower_bound"]
         rows.append(
             [
                 name,
@@ -81,8 +84,8 @@ def run(quick: bool = False) -> str:
             "Cutting every shared edge once roughly halves the laser's path; ordering each color's faces "
             "by a path cover of the dual graph cuts the embroidery jumps well below sewing the faces in "
             "index order "
-            "(the greedy cover is within a few % of the lower bound max(1, ⌈leaves/2⌉) per piece); the "
-            "patch-based crochet plan "
+            f"(the greedy cover has {100 * (cover[0] / cover[1] - 1):.0f} % more paths than the lower bound "
+            "max(1, ⌈leaves/2⌉) per piece, which is not always reachable); the patch-based crochet plan "
             "needs only colors − 1 yarn changes against thousands for the pixel-grid tapestry of the same "
             "image and size (0.5 cm stitches).",
         ]

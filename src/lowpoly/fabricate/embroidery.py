@@ -59,46 +59,70 @@ FORMATS = ("dst", "pes", "jef", "exp")
 
 
 # -- ordering ----------------------------------------------------------------------------------------------
-def path_cover(nodes: np.ndarray, pairs: np.ndarray, pos: np.ndarray | None = None) -> list[list[int]]:
-    """A vertex-disjoint path cover of the graph (`nodes`, edges `pairs`), greedy (Warnsdorff's rule).
-
-    Every node is in exactly one path and consecutive nodes of a path are joined by an edge. Paths start at
-    a node with the fewest unvisited neighbours (ties: smallest y then x of `pos`)."""
-    nodes = [int(n) for n in nodes]
-    nbr: dict[int, list[int]] = {n: [] for n in nodes}
-    for a, b in np.asarray(pairs, np.int64).reshape(-1, 2).tolist():
-        if a in nbr and b in nbr:
-            nbr[a].append(b)
-            nbr[b].append(a)
-    free = {n: len(v) for n, v in nbr.items()}  # unvisited neighbours
-    left = set(nodes)
-    key = {n: (tuple(pos[n][::-1]) if pos is not None else (0.0, 0.0), n) for n in nodes}
+def _greedy_cover(comp: list[int], nbr: dict[int, list[int]], key: dict, first: int) -> list[list[int]]:
+    """Warnsdorff path cover of one connected part, its first path started at `first`."""
+    left = set(comp)
+    free = {n: sum(m in left for m in nbr[n]) for n in comp}  # unvisited neighbours
 
     def take(n):
         left.discard(n)
         for m in nbr[n]:
             free[m] -= 1
 
-    def step(n):
-        cand = [m for m in nbr[n] if m in left]
-        return min(cand, key=lambda m: (free[m], key[m])) if cand else None
-
     paths = []
+    start = first
     while left:
-        start = min(left, key=lambda n: (free[n], key[n]))
         take(start)
         path = [start]
         for grow_front in (False, True):
             while True:
-                nxt = step(path[0] if grow_front else path[-1])
-                if nxt is None:
+                cand = [m for m in nbr[path[0] if grow_front else path[-1]] if m in left]
+                if not cand:
                     break
+                nxt = min(cand, key=lambda m: (free[m], key[m]))
                 take(nxt)
                 if grow_front:
                     path.insert(0, nxt)
                 else:
                     path.append(nxt)
         paths.append(path)
+        if left:
+            start = min(left, key=lambda n: (free[n], key[n]))
+    return paths
+
+
+def path_cover(
+    nodes: np.ndarray, pairs: np.ndarray, pos: np.ndarray | None = None, tries: int = 8
+) -> list[list[int]]:
+    """A vertex-disjoint path cover of the graph (`nodes`, edges `pairs`), greedy (Warnsdorff's rule).
+
+    Every node is in exactly one path and consecutive nodes of a path are joined by an edge. In each
+    connected part, a path starts at a node with the fewest unvisited neighbours (ties: smallest y then x of
+    `pos`) and grows at both ends towards the neighbour with the fewest unvisited neighbours. The first
+    start is tried at up to `tries` such nodes per part and the cover with the fewest paths is kept."""
+    nodes = [int(n) for n in nodes]
+    nbr: dict[int, list[int]] = {n: [] for n in nodes}
+    for a, b in np.asarray(pairs, np.int64).reshape(-1, 2).tolist():
+        if a in nbr and b in nbr:
+            nbr[a].append(b)
+            nbr[b].append(a)
+    key = {n: (tuple(pos[n][::-1]) if pos is not None else (0.0, 0.0), n) for n in nodes}
+    seen: set[int] = set()
+    paths = []
+    for n0 in sorted(nodes, key=lambda n: key[n]):
+        if n0 in seen:
+            continue
+        comp, todo = [], [n0]  # the connected part of n0
+        seen.add(n0)
+        while todo:
+            v = todo.pop()
+            comp.append(v)
+            for w in nbr[v]:
+                if w not in seen:
+                    seen.add(w)
+                    todo.append(w)
+        starts = sorted(comp, key=lambda n: (len(nbr[n]), key[n]))[: max(1, tries)]
+        paths += min((_greedy_cover(comp, nbr, key, s0) for s0 in starts), key=len)
     return paths
 
 
