@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import shapely
@@ -81,6 +83,9 @@ def test_patchwork_files(tmp_path):
     rep = fabricate(m, "patchwork", 400, tmp_path / "p", page="letter", seam_mm=5)
     out = tmp_path / "p"
     pdf = (out / "patchwork.pdf").read_bytes()
+    boxes = set(re.findall(rb"/MediaBox \[ ([\d. ]+) \]", pdf))
+    assert boxes == {b"0 0 612 792"}  # every page is US Letter in points: the templates print at 1:1
+    assert len(re.findall(rb"/MediaBox", pdf)) == rep["pages_total"]
     assert pdf.startswith(b"%PDF") and pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page ") >= 3
     p = patchwork.plan(m, 400, seam_mm=5)
     origins, grid, _ = patchwork.tiles(rep["template_layout_mm"], (215.9 - 20, 279.4 - 30), 15.0)

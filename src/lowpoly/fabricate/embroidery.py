@@ -196,7 +196,7 @@ def euler_trails(edges: np.ndarray, coords: np.ndarray) -> tuple[list[list[int]]
         # Hierholzer, iterative; circuit as a list of (vertex, edge used to reach it)
         stack, circuit = [(start, -1)], []
         while stack:
-            v, via = stack[-1]
+            v = stack[-1][0]
             while ptr[v] < len(adj[v]) and used[adj[v][ptr[v]][1]]:
                 ptr[v] += 1
             if ptr[v] == len(adj[v]):
@@ -259,10 +259,7 @@ def fill_triangle(
         if not end_at_c:
             forward = not forward
         s, e = (left, right) if forward else (right, left)
-        if i == 0:
-            pts.append(s[None])
-        else:
-            pts.append(s[None])  # walk along the side to the next row's start
+        pts.append(s[None])  # after the first row: a short step along the side to this row's start
         pts.append(_split(s, e, max_len, (i % staggers) / staggers))
     return np.vstack(pts)
 
