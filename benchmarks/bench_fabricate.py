@@ -25,6 +25,7 @@ def run(quick: bool = False) -> str:
     times: dict[str, list[float]] = {k: [] for k in SIZES}
     rows = []
     cover = [0, 0]  # fill paths, lower bound (summed over images)
+    tapestry = []
     for name, src in images:
         mesh = lowpoly.stylize(src, faces=FACES, palette="auto:6")
         reps = {}
@@ -46,6 +47,7 @@ def run(quick: bool = False) -> str:
         mo, st, em, cr = reps["mosaic"], reps["stencil"], reps["embroidery"], reps["crochet"]
         cover[0] += sum(em["fill_paths_per_color"].values())
         cover[1] += em["fill_paths_lower_bound"]
+        tapestry.append(cr["tapestry"]["color_changes"])
         rows.append(
             [
                 name,
@@ -86,7 +88,8 @@ def run(quick: bool = False) -> str:
             "index order "
             f"(the greedy cover has {100 * (cover[0] / cover[1] - 1):.0f} % more paths than the lower bound "
             "max(1, ⌈leaves/2⌉) per piece, which is not always reachable); the patch-based crochet plan "
-            "needs only colors − 1 yarn changes against thousands for the pixel-grid tapestry of the same "
+            f"needs only colors − 1 yarn changes against {min(tapestry)}–{max(tapestry)} for the pixel-grid "
+            "tapestry of the same "
             "image and size (0.5 cm stitches).",
         ]
     )
