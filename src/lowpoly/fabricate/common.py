@@ -24,8 +24,6 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 import shapely
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ..color.palette import to_hex
 from ..mesh import Mesh
@@ -82,6 +80,9 @@ def triangles(mesh: Mesh, scale: float) -> np.ndarray:
 
 def same_group_components(mesh: Mesh, label: np.ndarray) -> np.ndarray:
     """Component id per face: faces joined through edges whose two faces have the same group."""
+    from scipy.sparse import coo_matrix  # imported here: the CLI builds its parser without scipy
+    from scipy.sparse.csgraph import connected_components
+
     adj = mesh.face_adjacency
     same = adj[label[adj[:, 0]] == label[adj[:, 1]]]
     n = mesh.n_faces
