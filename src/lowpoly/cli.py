@@ -193,9 +193,24 @@ def _kind_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
             if o.action:
                 kw["action"] = o.action
             else:
-                kw.update(type=o.type, metavar=o.metavar, choices=o.choices)
+                kw.update(type=_argtype(o.type), metavar=o.metavar, choices=o.choices)
             group.add_argument(o.flag, **kw)
     return owners
+
+
+def _argtype(convert):
+    """argparse shows an InputError from a type converter as its own message, not 'invalid value'."""
+    if convert in (None, str, float, int):
+        return convert
+
+    def wrapped(text):
+        try:
+            return convert(text)
+        except InputError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+
+    wrapped.__name__ = getattr(convert, "__name__", "value")
+    return wrapped
 
 
 def _add_fabricate(sub) -> None:
