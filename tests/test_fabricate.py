@@ -12,11 +12,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import lowpoly
-from fabricate_meshes import random_mesh
 from lowpoly.cli import main
 from lowpoly.errors import InputError
 from lowpoly.fabricate import KINDS, fabricate
 from lowpoly.mesh import Mesh
+
+from .fabricate_meshes import random_mesh
 
 EXPECTED_FILES = {
     "mosaic": {"mosaic-cut.svg", "mosaic-cut.dxf", "mosaic.svg", "mosaic.dxf", "bom.csv"},

@@ -11,11 +11,12 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fabricate_meshes import grid_mesh, random_mesh
 from lowpoly.errors import InputError
 from lowpoly.fabricate import common as C
 from lowpoly.fabricate import embroidery as E
 from lowpoly.fabricate import fabricate
+
+from .fabricate_meshes import grid_mesh, random_mesh
 
 
 @settings(max_examples=25, deadline=None)

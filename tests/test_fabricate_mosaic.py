@@ -8,9 +8,10 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fabricate_meshes import grid_mesh, random_mesh
 from lowpoly.fabricate import common as C
 from lowpoly.fabricate import fabricate, mosaic, stencil
+
+from .fabricate_meshes import grid_mesh, random_mesh
 
 
 def _edge_set(edges):

@@ -10,8 +10,9 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fabricate_meshes import grid_mesh, random_mesh
 from lowpoly.fabricate import crochet, fabricate, patchwork
+
+from .fabricate_meshes import grid_mesh, random_mesh
 
 
 @settings(max_examples=20, deadline=None)

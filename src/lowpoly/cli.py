@@ -147,9 +147,13 @@ def _add_stylize(sub) -> None:
         help="SVG: exact geometry only, no same-color strokes (for cutting machines)",
     )
     p.add_argument("--png-width", type=_positive_int, default=None, metavar="PX", help="PNG output width")
-    p.add_argument("--fabricate", default=None, metavar="KIND",
-                   help="also write fabrication files (mosaic, stencil, patchwork, embroidery, crochet) into "
-                   "OUT-KIND/ beside the first output; needs --width-mm")
+    p.add_argument(
+        "--fabricate",
+        default=None,
+        metavar="KIND",
+        help="also write fabrication files (mosaic, stencil, patchwork, embroidery, crochet) into "
+        "OUT-KIND/ beside the first output; needs --width-mm",
+    )
     p.add_argument("--width-mm", type=float, default=None, metavar="W", help="physical width for --fabricate")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_stylize, owners=_method_flags(p))
@@ -272,12 +276,26 @@ def _add_fabricate(sub) -> None:
     )
     p.add_argument("mesh", help="a .json or .svg mesh (from lowpoly stylize, or any SVG of triangles)")
     p.add_argument("--as", dest="kind", required=True, metavar="KIND", help=", ".join(KINDS))
-    p.add_argument("--width-mm", type=float, required=True, metavar="W",
-                   help="physical width in millimetres; the height follows the mesh's aspect ratio")
-    p.add_argument("-o", "--output", default=None, metavar="OUT_DIR",
-                   help="folder for the files (default: MESH-KIND beside the mesh)")
-    p.add_argument("--image", default=None, metavar="IMG",
-                   help="crochet: the source image, for the tapestry comparison (default: the mesh)")
+    p.add_argument(
+        "--width-mm",
+        type=float,
+        required=True,
+        metavar="W",
+        help="physical width in millimetres; the height follows the mesh's aspect ratio",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        default=None,
+        metavar="OUT_DIR",
+        help="folder for the files (default: MESH-KIND beside the mesh)",
+    )
+    p.add_argument(
+        "--image",
+        default=None,
+        metavar="IMG",
+        help="crochet: the source image, for the tapestry comparison (default: the mesh)",
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="no summary on stderr")
     p.set_defaults(func=_cmd_fabricate, owners=_kind_flags(p))
 

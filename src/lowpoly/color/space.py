@@ -45,7 +45,8 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
 
 def linear_to_srgb(c: np.ndarray) -> np.ndarray:
     c = np.asarray(c, dtype=np.float64)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.maximum(c, 0) ** (1 / 2.4) - 0.055)
+    # threshold 0.04045 / 12.92 (not the rounded 0.0031308) so that the two directions invert exactly
+    return np.where(c <= 0.04045 / 12.92, 12.92 * c, 1.055 * np.maximum(c, 0) ** (1 / 2.4) - 0.055)
 
 
 def linear_to_oklab(c: np.ndarray) -> np.ndarray:
