@@ -33,34 +33,40 @@ def _in3(x, py, ax, ay, bx, by, cx, cy):
 @njit(cache=True)
 def _spans(ax, ay, bx, by, cx, cy, width, height, spans):
     """Rows of pixels whose centres lie in the positive triangle abc, as (y, x0, x1) inclusive triples in
-    spans; their number. Each row's ends come from the edges, then are settled by the exact per-pixel test
-    the rasterizer uses, so pixels on a shared edge go to exactly one face."""
+    spans; their number. Each row's ends come from where the edges cross it; a pixel centre within 1e-7 px
+    of an edge is settled by the exact per-pixel test the rasterizer uses, so pixels on a shared edge or
+    vertex go to exactly one face."""
+    eps = 1e-7
     y0 = max(int(np.floor(min(ay, by, cy))), 0)
     y1 = min(int(np.ceil(max(ay, by, cy))), height - 1)
-    xmin = max(int(np.floor(min(ax, bx, cx))), 0)
-    xmax = min(int(np.ceil(max(ax, bx, cx))), width - 1)
+    # edges a→b, b→c, c→a: start point, direction, x-step per unit of y along the edge
+    sx0, sy0, ex0, ey0 = ax, ay, bx - ax, by - ay
+    sx1, sy1, ex1, ey1 = bx, by, cx - bx, cy - by
+    sx2, sy2, ex2, ey2 = cx, cy, ax - cx, ay - cy
+    k0 = ex0 / ey0 if ey0 != 0.0 else 0.0
+    k1 = ex1 / ey1 if ey1 != 0.0 else 0.0
+    k2 = ex2 / ey2 if ey2 != 0.0 else 0.0
     n = 0
     for y in range(y0, y1 + 1):
         py = y + 0.5
         lo, hi = -1e30, 1e30
-        for ex, ey, sx, sy in (
-            (bx - ax, by - ay, ax, ay),
-            (cx - bx, cy - by, bx, by),
-            (ax - cx, ay - cy, cx, cy),
-        ):
-            if ey != 0.0:
-                root = sx + ex * (py - sy) / ey  # where E(px) = ex·(py − sy) − ey·(px − sx) vanishes
+        ok = True
+        for sx, sy, ex, ey, k in ((sx0, sy0, ex0, ey0, k0), (sx1, sy1, ex1, ey1, k1), (sx2, sy2, ex2, ey2, k2)):
+            if ey == 0.0:  # a horizontal edge bounds the rows, not the columns
+                ok = ok and _inside(ex * (py - sy), ex, ey)
+            else:
+                root = sx + k * (py - sy)  # where E(px) = ex·(py − sy) − ey·(px − sx) vanishes
                 if ey < 0.0:
                     lo = max(lo, root)
                 else:
                     hi = min(hi, root)
-        if lo > hi + 1.0:
+        if not ok or lo > hi + 1.0:
             continue
-        xa = max(int(np.floor(lo - 0.5)) - 1, xmin)
-        xb = min(int(np.ceil(hi - 0.5)) + 1, xmax)
-        while xa <= xb and not _in3(xa, py, ax, ay, bx, by, cx, cy):
+        xa = max(int(np.ceil(lo - 0.5 - eps)), 0)
+        if xa + 0.5 < lo + eps and not _in3(xa, py, ax, ay, bx, by, cx, cy):
             xa += 1
-        while xb >= xa and not _in3(xb, py, ax, ay, bx, by, cx, cy):
+        xb = min(int(np.floor(hi - 0.5 + eps)), width - 1)
+        if xb + 0.5 > hi - eps and xb >= xa and not _in3(xb, py, ax, ay, bx, by, cx, cy):
             xb -= 1
         if xa <= xb:
             spans[3 * n], spans[3 * n + 1], spans[3 * n + 2] = y, xa, xb
@@ -68,7 +74,7 @@ def _spans(ax, ay, bx, by, cx, cy, width, height, spans):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def _color_error(ax, ay, bx, by, cx, cy, img, light, width, height, band, work, out):
     """Color of triangle abc into out[0:3] and return Σ|color − pixel| over its pixels (Eq. 1–2).
 
