@@ -128,13 +128,17 @@ def test_earclip_removal_gives_the_delaunay_of_the_rest(seed):
     ring = [next(iter(nxt))]
     while len(ring) < len(nxt):
         ring.append(nxt[ring[-1]])
-    out = np.empty((len(ring), 3), np.int64)
-    nt = kernel.earclip_delaunay(pts[:, 0].copy(), pts[:, 1].copy(), np.array(ring), len(ring), out)
-    assert nt == len(ring) - 2
-    mine = {tuple(sorted(t)) for t in faces if v not in t} | {tuple(sorted(t)) for t in out[:nt]}
     rest = np.delete(np.arange(len(pts)), v)
     ref = {tuple(sorted(rest[t])) for t in delaunay(pts[rest])}
-    assert mine == ref
+    px, py = pts[:, 0].copy(), pts[:, 1].copy()
+    out = np.empty((len(ring), 3), np.int64)
+    for nt in (
+        kernel.earclip_delaunay(px, py, np.array(ring), len(ring), out),
+        kernel.earclip_power(px, py, np.array(ring), len(ring), px[v], py[v], out),
+    ):
+        assert nt == len(ring) - 2
+        mine = {tuple(sorted(t)) for t in faces if v not in t} | {tuple(sorted(t)) for t in out[:nt]}
+        assert mine == ref
 
 
 def test_thinning_matches_brute_force():
@@ -234,6 +238,19 @@ def test_faces_without_border_candidates_left():
     r = rank(img, points=pts)
     for f in range(2, r.max_faces() + 1):
         assert r.mesh(faces=f).n_faces == f
+
+
+def test_bad_candidates_are_input_errors():
+    img = np.zeros((64, 64, 3), np.float32)
+    t = np.linspace(0, 2 * np.pi, 120, endpoint=False)
+    fan = np.stack([32 + 30 * np.cos(t), 32 + 30 * np.sin(t)], 1)
+    corners = [[0, 0], [64, 0], [64, 64], [0, 64]]
+    with pytest.raises(InputError, match="neighbours"):
+        rank(img, points=np.concatenate([corners, fan, [[32.0, 32.0]]]))
+    with pytest.raises(InputError, match="corners"):
+        rank(img, points=fan)
+    with pytest.raises(InputError):
+        rank(img, criterion="global")
 
 
 def test_bad_counts_are_input_errors(ranking):

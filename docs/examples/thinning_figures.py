@@ -51,12 +51,15 @@ def sweep(names=("fox", "toucan"), ks=(100, 300, 1000)) -> Path:
             m = r.mesh(k)
             row.append(_tile(render(m), f"K={k}, F={m.n_faces}"))
         rows.append(row)
-    path = OUT / "thinning_sweep.png"
-    _sheet(rows).save(path, optimize=True)
+    return _save(_sheet(rows), OUT / "thinning_sweep.png")
+
+
+def _save(sheet: Image.Image, path: Path) -> Path:
+    sheet.quantize(256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(path, optimize=True)
     return path
 
 
-def tools(name="panda", k=400) -> Path:
+def tools(name="panda", k=500) -> Path:
     img = load_image(_source(name))
     h, w = img.shape[:2]
     r = rank(img)
@@ -64,15 +67,13 @@ def tools(name="panda", k=400) -> Path:
     for lmin in (0, 10, 20):
         row1.append(_tile(render(r.mesh(k, contrast=lmin)), f"K={k}, L_min={lmin}"))
     mask = np.zeros((h, w))
-    mask[h // 5 : h // 2, w // 4 : 3 * w // 4] = 1.0  # the face
+    mask[int(0.47 * h) : int(0.63 * h), int(0.38 * w) : int(0.75 * w)] = 1.0  # the eyes
     shown = img * (0.35 + 0.65 * mask[:, :, None])
     row2 = [_tile(shown, "weight map (bright = painted)")]
     row2.append(_tile(render(r.mesh(k)), f"K={k}, no weights"))
     row2.append(_tile(render(r.mesh(k, weights=mask, weight_mode="scale")), f"K={k}, scale"))
     row2.append(_tile(render(r.mesh(k, weights=mask)), f"K={k}, keep all painted"))
-    path = OUT / "thinning_tools.png"
-    _sheet([row1, row2]).save(path, optimize=True)
-    return path
+    return _save(_sheet([row1, row2]), OUT / "thinning_tools.png")
 
 
 if __name__ == "__main__":

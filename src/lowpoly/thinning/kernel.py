@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 CAP = 96  # most triangles around one vertex (Delaunay meshes of our candidates stay far below)
+TABLE_BITS = 16  # triangle-error cache: 65536 slots (1.5 MB, stays in cache), emptied when 60 % full
 
 
 @njit(cache=True, inline="always")
@@ -46,20 +47,32 @@ def _spans(ax, ay, bx, by, cx, cy, width, height, spans):
     k0 = ex0 / ey0 if ey0 != 0.0 else 0.0
     k1 = ex1 / ey1 if ey1 != 0.0 else 0.0
     k2 = ex2 / ey2 if ey2 != 0.0 else 0.0
+    h0, h1, h2 = ey0 == 0.0, ey1 == 0.0, ey2 == 0.0
     n = 0
     for y in range(y0, y1 + 1):
         py = y + 0.5
         lo, hi = -1e30, 1e30
         ok = True
-        for sx, sy, ex, ey, k in ((sx0, sy0, ex0, ey0, k0), (sx1, sy1, ex1, ey1, k1), (sx2, sy2, ex2, ey2, k2)):
-            if ey == 0.0:  # a horizontal edge bounds the rows, not the columns
-                ok = ok and _inside(ex * (py - sy), ex, ey)
-            else:
-                root = sx + k * (py - sy)  # where E(px) = ex·(py − sy) − ey·(px − sx) vanishes
-                if ey < 0.0:
-                    lo = max(lo, root)
-                else:
-                    hi = min(hi, root)
+        # each edge bounds the row's columns from the left (ey < 0) or right (ey > 0); a horizontal one
+        # bounds the rows instead
+        if h0:
+            ok = _inside(ex0 * (py - sy0), ex0, ey0)
+        elif ey0 < 0.0:
+            lo = max(lo, sx0 + k0 * (py - sy0))
+        else:
+            hi = min(hi, sx0 + k0 * (py - sy0))
+        if h1:
+            ok = ok and _inside(ex1 * (py - sy1), ex1, ey1)
+        elif ey1 < 0.0:
+            lo = max(lo, sx1 + k1 * (py - sy1))
+        else:
+            hi = min(hi, sx1 + k1 * (py - sy1))
+        if h2:
+            ok = ok and _inside(ex2 * (py - sy2), ex2, ey2)
+        elif ey2 < 0.0:
+            lo = max(lo, sx2 + k2 * (py - sy2))
+        else:
+            hi = min(hi, sx2 + k2 * (py - sy2))
         if not ok or lo > hi + 1.0:
             continue
         xa = max(int(np.ceil(lo - 0.5 - eps)), 0)
@@ -241,6 +254,66 @@ def earclip_delaunay(px, py, poly, m, out):
     return nt + 1
 
 
+@njit(cache=True, inline="always")
+def _power(px, py, a, b, c, vx, vy):
+    """Power of the point (vx, vy) with respect to the circumcircle of the positive triangle abc."""
+    bx, by = px[b] - px[a], py[b] - py[a]
+    cx, cy = px[c] - px[a], py[c] - py[a]
+    d = 2.0 * (bx * cy - by * cx)
+    b2, c2 = bx * bx + by * by, cx * cx + cy * cy
+    ox, oy = (cy * b2 - by * c2) / d, (bx * c2 - cx * b2) / d
+    qx, qy = vx - px[a] - ox, vy - py[a] - oy
+    return qx * qx + qy * qy - (ox * ox + oy * oy)
+
+
+@njit(cache=True)
+def earclip_power(px, py, poly, m, vx, vy, out):
+    """Triangulate the hole left by removing the vertex (vx, vy) from a Delaunay triangulation, poly[:m]
+    being its one-ring in positive order: repeatedly cut the convex ear maximizing the power of the removed
+    vertex with respect to the ear's circumcircle, which is a Delaunay triangle (Devillers 1999; on the
+    paraboloid lifting, the ear whose plane passes highest over the removed vertex). Only the two
+    ears beside a cut change, so this is O(m²) against `earclip_delaunay`'s O(m³). Returns the number of
+    triangles, or −1 when an ear fails the emptiness check (the caller then uses `earclip_delaunay`)."""
+    p = poly[:m].copy()
+    score = np.empty(m)
+    for i in range(m):
+        a, b, c = p[(i - 1) % m], p[i], p[(i + 1) % m]
+        score[i] = -_power(px, py, a, b, c, vx, vy) if _orient(px, py, a, b, c) > 0.0 else np.inf
+    nt = 0
+    while m > 3:
+        best = 0
+        for i in range(1, m):
+            if score[i] < score[best]:
+                best = i
+        if not np.isfinite(score[best]):
+            return -1
+        a, b, c = p[(best - 1) % m], p[best], p[(best + 1) % m]
+        for j in range(m):
+            d = p[j]
+            if (
+                d != a
+                and d != b
+                and d != c
+                and _orient(px, py, a, b, d) >= 0.0
+                and _orient(px, py, b, c, d) >= 0.0
+                and _orient(px, py, c, a, d) >= 0.0
+            ):
+                return -1
+        out[nt, 0], out[nt, 1], out[nt, 2] = a, b, c
+        nt += 1
+        for j in range(best, m - 1):
+            p[j] = p[j + 1]
+            score[j] = score[j + 1]
+        m -= 1
+        for i in ((best - 1) % m, best % m):
+            a, b, c = p[(i - 1) % m], p[i], p[(i + 1) % m]
+            score[i] = -_power(px, py, a, b, c, vx, vy) if _orient(px, py, a, b, c) > 0.0 else np.inf
+    if _orient(px, py, p[0], p[1], p[2]) <= 0.0:
+        return -1
+    out[nt, 0], out[nt, 1], out[nt, 2] = p[0], p[1], p[2]
+    return nt + 1
+
+
 # -- the thinning loop ------------------------------------------------------------------------------------
 @njit(cache=True)
 def _link(v, tri, vtri, vdeg, is_border, poly):
@@ -340,7 +413,7 @@ def _cached_error(a, b, c, px, py, lv, band, work, col, table):
     keys, vals, nv, count = table
     key = _key(a, b, c, nv)
     mask = keys.shape[0] - 1
-    h = (np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(40)
+    h = (np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(64 - TABLE_BITS)
     i = np.int64(h) & mask
     while keys[i] != -1:
         if keys[i] == key:
@@ -394,10 +467,22 @@ def _evaluate(
     if m < 3:
         pend_n[v] = -1
         return np.inf
-    nt = earclip_delaunay(px, py, poly, m, pend[v])
+    nt = -1
+    if not is_border[v]:
+        nt = earclip_power(px, py, poly, m, px[v], py[v], pend[v])
+    if nt < 0:
+        nt = earclip_delaunay(px, py, poly, m, pend[v])
     pend_n[v] = nt
     if nt < 0:
         return np.inf
+    for i in range(m):  # no ring vertex may end up with more than CAP triangles
+        u = poly[i]
+        grow = -1 if is_border[v] and (i == 0 or i == m - 1) else -2
+        for k in range(nt):
+            grow += (pend[v, k, 0] == u) + (pend[v, k, 1] == u) + (pend[v, k, 2] == u)
+        if vdeg[u] + grow > CAP:
+            pend_n[v] = -1
+            return np.inf
     cost = 0.0
     for k in range(nt):
         e = _cached_error(pend[v, k, 0], pend[v, k, 1], pend[v, k, 2], px, py, lv, band, work, col, table)
@@ -463,9 +548,9 @@ def thin(
     vdeg = np.zeros(nv, np.int64)
     work = _workspace(int(heights.max()))
     col = np.empty(3)
-    keys = np.full(1 << 20, -1, np.int64)
-    table = (keys, np.empty(1 << 20), np.int64(nv), np.zeros(1, np.int64))
-    n_cached_max = (1 << 20) * 6 // 10
+    keys = np.full(1 << TABLE_BITS, -1, np.int64)
+    table = (keys, np.empty(1 << TABLE_BITS), np.int64(nv), np.zeros(1, np.int64))
+    n_cached_max = (1 << TABLE_BITS) * 6 // 10
     level = 0
     o, w, h = offsets[0], widths[0], heights[0]
     lv = (imgs[o : o + w * h], lights[o : o + w * h], w, h, 1.0 / scales[0])
@@ -591,8 +676,6 @@ def thin(
             for r in range(3):
                 u = pend[v, k, r]
                 tri[t, r] = u
-                if vdeg[u] >= CAP:
-                    raise ValueError("vertex degree over CAP")
                 vtri[u, vdeg[u]] = t
                 vdeg[u] += 1
         alive[v] = False

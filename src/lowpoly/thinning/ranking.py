@@ -381,6 +381,12 @@ def rank(
     if weights is not None:
         vweight = 1.0 + float(gain) * _vertex_weights(pts, load_weights(weights, w, h))
     faces = delaunay(pts)
+    degree = int(np.bincount(faces.ravel(), minlength=len(pts)).max())
+    if degree > kernel.CAP:
+        raise InputError(
+            f"a candidate point has {degree} neighbours (at most {kernel.CAP}): spread the candidate "
+            "points more evenly"
+        )
     imgs, lights, offs, ws, hs, scales, switch, _, _ = _levels(image, min_pixels)
     removed, costs = kernel.thin(
         np.ascontiguousarray(pts[:, 0]),
