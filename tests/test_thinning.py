@@ -230,6 +230,18 @@ def test_every_face_count_is_exact(ranking, data):
     assert ranking.mesh(faces=f).n_faces == f
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.integers(2, 40), st.integers(2, 40), st.integers(0, 1000), st.data())
+def test_any_image_size_and_count(h, w, seed, data):
+    img = np.random.default_rng(seed).random((h, w, 3)).astype(np.float32)
+    r = rank(img, n_superpixels=60)
+    assert sorted(r.order.tolist()) == list(range(r.n_candidates))
+    f = data.draw(st.integers(2, r.max_faces()))
+    assert r.mesh(faces=f, contrast=5.0).n_faces == f
+    k = data.draw(st.integers(4, r.n_candidates))
+    assert r.mesh(k).n_vertices == k
+
+
 def test_faces_without_border_candidates_left():
     """When no border candidate remains to fix the parity, a new border midpoint is added."""
     rng = np.random.default_rng(4)

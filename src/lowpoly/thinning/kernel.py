@@ -4,6 +4,19 @@ the hole left by a removed vertex, and the greedy removal loop with a lazily inv
 Conventions are the project's (`lowpoly.geometry`): pixel coordinates, y down, positive faces have
 ``cross(b - a, c - a) > 0``; a pixel belongs to a face when its centre is inside it (the rasterizer's
 top-left rule, so each pixel is counted once over a tiling).
+
+Examples
+--------
+>>> import numpy as np
+>>> px, py = np.array([0.0, 4.0, 4.0, 0.0, 2.0]), np.array([0.0, 0.0, 4.0, 4.0, 2.0])
+>>> out = np.empty((4, 3), np.int64)
+>>> earclip_power(px, py, np.array([0, 1, 2, 3]), 4, px[4], py[4], out)  # remove the centre of a square
+2
+>>> img = np.zeros((16, 3), np.float32); img[[0, 1, 4, 5]] = 1.0  # 4×4 image, white top-left quarter
+>>> tris = np.array([[0, 2, 3], [0, 1, 2]])
+>>> cols, errs = face_colors_errors(px, py, tris, img, lightness_u8(img), 4, 4, False)
+>>> cols[:, 0].round(3).tolist(), errs.round(3).tolist()  # mean colors, Σ|color − pixel| over 3 channels
+([0.3, 0.167], [12.6, 5.0])
 """
 
 from __future__ import annotations
