@@ -70,12 +70,18 @@ def test_junctions_on_a_photo(photo):
 
 
 # -- the kernel ------------------------------------------------------------------------------------------
-def test_kernel_pixels_partition_the_image(photo):
-    """Over a tiling, every pixel centre is counted by exactly one face, ties on edges and at vertices too."""
-    h, w = photo.shape[:2]
-    pts = _random_points(np.random.default_rng(1), 60, w, h)
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000), st.booleans())
+def test_kernel_pixels_partition_the_image(seed, lattice):
+    """Over a tiling, every pixel centre is counted by exactly one face, ties on edges and at vertices too
+    (candidates on the half-pixel lattice put many pixel centres exactly on edges)."""
+    h, w = 70, 86
+    rng = np.random.default_rng(seed)
+    pts = _random_points(rng, 60, w, h)
+    if lattice:
+        pts = np.unique(np.round(pts * 2) / 2, axis=0)
     grid = np.array([[x + 0.5, y + 0.5] for x in (10, 20, 30) for y in (10, 20, 30)])  # pixel centres
-    pts = np.concatenate([pts, grid, [[25.0, 0.0], [0.0, 15.5]]])
+    pts = np.unique(np.concatenate([pts, grid, [[25.0, 0.0], [0.0, 15.5]]]), axis=0)
     faces = delaunay(pts)
     count = np.zeros((h, w), np.int64)
     spans = np.zeros(3 * (h + 2), np.int64)

@@ -34,13 +34,23 @@ def _inside(e, dx, dy):
 
 
 @njit(cache=True, inline="always")
+def _edge_in(ex, ey, sx, sy, px, py):
+    # E = ex·(py − sy) − ey·(px − sx) > 0, or = 0 with the top-left tie rule. The two products are compared
+    # rather than subtracted so that the compiler cannot fuse them into one multiply-add, whose single
+    # rounding would make E a tiny nonzero where it is exactly 0 (a pixel centre on a vertex or edge) and
+    # let two faces, or none, claim that pixel.
+    p, q = ex * (py - sy), ey * (px - sx)
+    return p > q or (p == q and (ey > 0.0 or (ey == 0.0 and ex < 0.0)))
+
+
+@njit(cache=True, inline="always")
 def _in3(x, py, ax, ay, bx, by, cx, cy):
     """Is the centre of pixel x of the row at height py inside the positive triangle abc (top-left rule)?"""
     px = x + 0.5
     return (
-        _inside((bx - ax) * (py - ay) - (by - ay) * (px - ax), bx - ax, by - ay)
-        and _inside((cx - bx) * (py - by) - (cy - by) * (px - bx), cx - bx, cy - by)
-        and _inside((ax - cx) * (py - cy) - (ay - cy) * (px - cx), ax - cx, ay - cy)
+        _edge_in(bx - ax, by - ay, ax, ay, px, py)
+        and _edge_in(cx - bx, cy - by, bx, by, px, py)
+        and _edge_in(ax - cx, ay - cy, cx, cy, px, py)
     )
 
 
