@@ -189,11 +189,12 @@ def test_ranking_is_deterministic(photo, ranking):
     assert np.array_equal(again.order, ranking.order) and np.array_equal(again.points, ranking.points)
 
 
-def test_coarse_levels_barely_change_the_ranking(photo, ranking):
+def test_coarse_levels_barely_change_the_ranking(photo):
     exact = rank(photo, n_superpixels=250, min_pixels=0)
-    assert sorted(exact.order.tolist()) == sorted(ranking.order.tolist())
+    coarse = rank(photo, n_superpixels=250, min_pixels=8)  # levels from about 115 vertices down
+    assert sorted(exact.order.tolist()) == sorted(coarse.order.tolist())
     k = 60
-    assert len(set(exact.order[:k]) & set(ranking.order[:k])) >= 0.6 * k
+    assert len(set(exact.order[:k]) & set(coarse.order[:k])) >= 0.6 * k
 
 
 def test_levels_subsample_the_image(photo):

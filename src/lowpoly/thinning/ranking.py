@@ -328,7 +328,7 @@ def rank(
     stat: str = "band",
     weights=None,
     gain: float = 4.0,
-    min_pixels: float = 32.0,
+    min_pixels: float = 128.0,
     points: np.ndarray | None = None,
 ) -> Ranking:
     """Rank vertex candidates by adaptive thinning (Sec. 3).
