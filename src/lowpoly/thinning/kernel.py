@@ -118,7 +118,7 @@ def _color_error(ax, ay, bx, by, cx, cy, img, light, width, height, band, work, 
     `band` (Gai & Wang's median band), else the plain mean. Quantiles come from a 256-bin lightness
     histogram with per-bin color sums (`light` is Oklab L quantized to uint8), so one pass finds both; a
     bin on the band's edge counts in proportion to how much of it the band takes."""
-    spans, cnt, hsum = work
+    spans, cnt, hsum = work[0], work[1], work[2]
     ns = _spans(ax, ay, bx, by, cx, cy, width, height, spans)
     n = 0
     bmin, bmax = 255, 0
@@ -174,7 +174,16 @@ def _color_error(ax, ay, bx, by, cx, cy, img, light, width, height, band, work, 
 
 @njit(cache=True)
 def _workspace(height):
-    return np.empty(3 * (height + 2), np.int64), np.zeros(256, np.int64), np.zeros((256, 3))
+    # row spans, lightness histogram (counts, color sums), then scratch for the hole of a removal
+    return (
+        np.empty(3 * (height + 2), np.int64),
+        np.zeros(256, np.int64),
+        np.zeros((256, 3)),
+        np.empty(CAP + 2, np.int64),
+        np.empty(CAP + 2, np.int64),
+        np.empty(CAP + 2, np.int64),
+        np.empty(CAP + 2),
+    )
 
 
 @njit(cache=True)
@@ -297,8 +306,12 @@ def earclip_power(px, py, poly, m, vx, vy, out):
     paraboloid lifting, the ear whose plane passes highest over the removed vertex). Only the two
     ears beside a cut change, so this is O(m²) against `earclip_delaunay`'s O(m³). Returns the number of
     triangles, or −1 when an ear fails the emptiness check (the caller then uses `earclip_delaunay`)."""
-    p = poly[:m].copy()
-    score = np.empty(m)
+    return _earclip_power(px, py, poly[:m].copy(), np.empty(m), m, vx, vy, out)
+
+
+@njit(cache=True)
+def _earclip_power(px, py, p, score, m, vx, vy, out):
+    """`earclip_power` on p[:m] in place, with `score` as scratch (no allocation in the thinning loop)."""
     for i in range(m):
         a, b, c = p[(i - 1) % m], p[i], p[(i + 1) % m]
         score[i] = -_power(px, py, a, b, c, vx, vy) if _orient(px, py, a, b, c) > 0.0 else np.inf
@@ -339,11 +352,10 @@ def earclip_power(px, py, poly, m, vx, vy, out):
 
 # -- the thinning loop ------------------------------------------------------------------------------------
 @njit(cache=True)
-def _link(v, tri, vtri, vdeg, is_border, poly):
-    """Ordered link of v (its one-ring, positive orientation) into poly; its length (−1 if broken)."""
+def _link(v, tri, vtri, vdeg, is_border, poly, A, B):
+    """Ordered link of v (its one-ring, positive orientation) into poly; its length (−1 if broken).
+    A and B are scratch arrays of at least vdeg[v] entries."""
     d = vdeg[v]
-    A = np.empty(d, np.int64)
-    B = np.empty(d, np.int64)
     for j in range(d):
         t = vtri[v, j]
         for r in range(3):
@@ -486,13 +498,15 @@ def _evaluate(
 ):
     """Cost of removing v (Eq. 2): the error of its re-triangulated hole, minus the error there now when
     `increment`. The new triangles and their errors are kept in pend* for when v is removed."""
-    m = _link(v, tri, vtri, vdeg, is_border, poly)
+    A, B, P, score = work[3], work[4], work[5], work[6]
+    m = _link(v, tri, vtri, vdeg, is_border, poly, A, B)
     if m < 3:
         pend_n[v] = -1
         return np.inf
     nt = -1
     if not is_border[v]:
-        nt = earclip_power(px, py, poly, m, px[v], py[v], pend[v])
+        P[:m] = poly[:m]
+        nt = _earclip_power(px, py, P, score, m, px[v], py[v], pend[v])
     if nt < 0:
         nt = earclip_delaunay(px, py, poly, m, pend[v])
     pend_n[v] = nt
