@@ -16,7 +16,9 @@ from .test_gallery import GALLERY
 @given(st.lists(st.floats(0, 1), min_size=3, max_size=3))
 def test_oklab_round_trip(rgb):
     c = np.array(rgb)
-    np.testing.assert_allclose(space.oklab_to_srgb(space.srgb_to_oklab(c)), c, atol=1e-9)
+    # 1e-7: the sRGB standard's two branches differ by 3e-8 at their 0.04045 junction, so a 1e-16 wobble
+    # from the Oklab matrices can switch branch there
+    np.testing.assert_allclose(space.oklab_to_srgb(space.srgb_to_oklab(c)), c, atol=1e-7)
 
 
 def test_oklab_reference_values():

@@ -58,3 +58,26 @@ def test_render_sizes_and_colors():
     assert render(m, 80).shape == (40, 80, 3)
     assert render(m, height=2).shape == (2, 4, 3)
     np.testing.assert_allclose(render(m, 33, 17), 0.2 * np.array([1, 2, 3]) * np.ones((17, 33, 3)), atol=1e-6)
+
+
+def test_vertices_exactly_on_pixel_centres_and_sample_points():
+    """Ties at vertices and edges through sample points are resolved to exactly one face."""
+    from lowpoly.mesh import Mesh
+    from lowpoly.sampling import border_points
+    from lowpoly.triangulate import delaunay
+
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        pts = np.concatenate(
+            [
+                border_points(20, 20, 12),
+                rng.integers(8, 152, (25, 2)) / 8.0 + 1 / 16,  # on the 4×4 sample lattice
+                rng.integers(1, 19, (6, 2)) + 0.5,  # on pixel centres
+            ]
+        )
+        pts = np.unique(pts, axis=0)
+        m = Mesh(pts, delaunay(pts), 20, 20)
+        if not m.is_valid():
+            continue
+        assert face_ids(m).min() >= 0
+        np.testing.assert_allclose(render(m, colors=np.ones((m.n_faces, 3))), 1.0, atol=1e-6)

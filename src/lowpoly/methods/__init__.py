@@ -1,9 +1,9 @@
 """Methods: named compositions of the pipeline stages (sample → triangulate → optimize → simplify → color).
 
-Importing this package registers every built-in method in `METHODS`.
+Importing this package registers every built-in method in `METHODS` (each module registers itself).
 """
 
-from . import delaunay  # noqa: E402,F401  (registers "delaunay")
+from . import delaunay, thinning  # noqa: F401
 from .registry import METHODS, Method, Option, get_method, register
 
 __all__ = ["METHODS", "Method", "Option", "get_method", "register"]
