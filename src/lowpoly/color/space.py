@@ -48,14 +48,19 @@ def linear_to_srgb(c: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.maximum(c, 0) ** (1 / 2.4) - 0.055)
 
 
+def _mul3(c: np.ndarray, m: np.ndarray) -> np.ndarray:
+    # einsum, not `c @ m.T`: OpenBLAS is several times slower on (N, 3) @ (3, 3) (threading overhead)
+    return np.einsum("...j,ij->...i", c, m)
+
+
 def linear_to_oklab(c: np.ndarray) -> np.ndarray:
-    lms = np.asarray(c, dtype=np.float64) @ _M1.T
-    return np.cbrt(lms) @ _M2.T
+    lms = _mul3(np.asarray(c, dtype=np.float64), _M1)
+    return _mul3(np.cbrt(lms), _M2)
 
 
 def oklab_to_linear(lab: np.ndarray) -> np.ndarray:
-    lms = (np.asarray(lab, dtype=np.float64) @ _M2_INV.T) ** 3
-    return lms @ _M1_INV.T
+    lms = _mul3(np.asarray(lab, dtype=np.float64), _M2_INV) ** 3
+    return _mul3(lms, _M1_INV)
 
 
 def srgb_to_oklab(c: np.ndarray) -> np.ndarray:

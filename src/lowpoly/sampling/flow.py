@@ -50,10 +50,8 @@ def edge_distance(segments: np.ndarray, width: int, height: int) -> np.ndarray:
 
 def flow_field(distance: np.ndarray, m: float) -> np.ndarray:
     """The lane map F(x) in [0, 255] (float32) of lane width `m` from a distance map (inf → 255)."""
-    t = np.asarray(distance, dtype=np.float64) / float(m)
-    finite = np.isfinite(t)
-    t = np.where(finite, t, 1.0)
-    k = np.floor(t)
-    frac = t - k
-    f = np.where(k % 2 == 0, frac, 1.0 - frac)
-    return (255.0 * np.where(finite, f, 1.0)).astype(np.float32)
+    t = np.asarray(distance, dtype=np.float32) * np.float32(1.0 / m)
+    t[~np.isfinite(t)] = 1.0  # no edges: full weight
+    # triangle wave of period 2: |((t + 1) mod 2) − 1| is 0 at even t, 1 at odd t, linear between
+    f = np.abs(np.mod(t + 1.0, 2.0, dtype=np.float32) - 1.0)
+    return (255.0 * f).astype(np.float32)
