@@ -155,6 +155,11 @@ def test_stylize_cli_and_palette(tmp_path):
         == 0
     )
     assert out.exists()
+    # without --faces: 512 faces as for every method; --points 0: the paper's N
+    m = stylize("example:camera", method="artistic", faces=None, size=128)
+    assert m.n_faces == 512
+    m = stylize("example:camera", method="artistic", faces=None, points=0, size=128)
+    assert m.n_vertices == default_points(128, 128)
 
 
 def test_bad_options(tmp_path, capsys):

@@ -48,7 +48,8 @@ def face_colors(mesh, image: np.ndarray, stat: str = "mean", band: tuple[float, 
     F = mesh.n_faces
     if stat == "band" and len(ids):
         L = srgb_to_oklab(pix)[:, 0]
-        order = np.lexsort((L, ids))
+        # one float key orders by face, then lightness (L in [0, 1]): several times faster than lexsort
+        order = np.argsort(ids + 0.5 * np.clip(L, 0.0, 1.0))
         ids, pix = ids[order], pix[order]
         counts = np.bincount(ids, minlength=F)
         start = np.concatenate([[0], np.cumsum(counts)[:-1]])

@@ -52,6 +52,7 @@ from .registry import Option, register
 
 log = logging.getLogger(__name__)
 
+DEFAULT_FACES = 512  # without --faces or --points, as for every method
 GEOMETRY_MAX_SIDE = 2048  # the mesh is built at most this large; colors are read at full working size
 
 
@@ -189,7 +190,8 @@ def artistic_mesh(
     iterations : int
         Lloyd iterations of the weighted CVT.
     points : int, optional
-        The paper's N (all points, constrained ones included) when `faces` is None.
+        The paper's N (all points, constrained ones included) when `faces` is None; None or 0: the paper's
+        default N = ⌊L_w/L_i⌋·⌊L_h/L_i⌋.
     max_constrained : float
         Largest share of the faces the constrained points may take (their chains are kept longest first).
     dp_epsilon : float, optional
@@ -205,7 +207,7 @@ def artistic_mesh(
     eps = max(1.0, li / 10) if dp_epsilon is None else float(dp_epsilon)
     gap = max(1.5, 0.1 * li)
     n_target = points if faces is None else (faces + 2) // 2
-    if n_target is None:
+    if not n_target:  # None or 0: the paper's default N
         n_target = default_points(wid, hgt, eta)
     if n_target > wid * hgt // 4:
         raise InputError(
@@ -321,8 +323,8 @@ def _check(eta, lam, iterations, noise, saturation, points, max_constrained):
         raise InputError(f"--noise must be in [0, 10) (L* units; the paper: less than 10), got {noise}")
     if not 0.0 <= saturation <= 4.0:
         raise InputError(f"--saturation must be a factor between 0 and 4 (1 keeps colors), got {saturation}")
-    if points is not None and points < 4:
-        raise InputError(f"--points must be at least 4 (the corners), got {points}")
+    if points is not None and (points < 0 or 0 < points < 4):
+        raise InputError(f"--points must be 0 (the paper's N) or at least 4 (the corners), got {points}")
     if not 0.0 <= max_constrained <= 1.0:
         raise InputError(f"--max-constrained must be a share between 0 and 1, got {max_constrained}")
 
@@ -343,7 +345,7 @@ def _check(eta, lam, iterations, noise, saturation, points, max_constrained):
             "points",
             int,
             None,
-            "total points N instead of --faces (default ⌊W/L_i⌋·⌊H/L_i⌋)",
+            "total points N instead of --faces; 0: the paper's N = ⌊W/L_i⌋·⌊H/L_i⌋",
             metavar="N",
         ),
         Option("--max-constrained", "max_constrained", float, 0.5, "largest share of faces for edge points"),
@@ -369,6 +371,8 @@ def run(
     max_constrained=0.5,
 ):
     _check(eta, lam, iterations, noise, saturation, points, max_constrained)
+    if faces is None and points is None:
+        faces = DEFAULT_FACES
     hgt, wid = image.shape[:2]
     geo = image
     if max(wid, hgt) > GEOMETRY_MAX_SIDE:  # bounded working size for the geometry
