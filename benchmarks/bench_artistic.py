@@ -37,7 +37,8 @@ def _speed(quick: bool) -> tuple[list[list], dict]:
         ("1000² (1 MP)", mp1, 512),
         ("1000² (1 MP)", mp1, None),
     ):
-        ta, _, ma = timed(stylize, img, method="artistic", faces=faces, size=None, repeat=rep)
+        kw = {} if faces else {"points": 0}
+        ta, _, ma = timed(stylize, img, method="artistic", faces=faces, size=None, repeat=rep, **kw)
         td, _, _ = timed(stylize, img, method="delaunay", faces=ma.n_faces, size=None, repeat=rep)
         rows.append([label, "paper N" if faces is None else faces, ma.n_faces, ta, td, ta / td])
     # stage breakdown at 512² (geometry only; coloring is the rest of the end-to-end time)

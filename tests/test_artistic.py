@@ -70,6 +70,48 @@ def test_exact_faces_valid_and_constraints_are_edges(seed, faces):
         assert segment_is_edge_union(m, int(a), int(b))
 
 
+@settings(max_examples=10, deadline=None)
+@given(
+    eta=st.floats(0.005, 0.2),
+    lam=st.floats(0.0, 1.0),
+    iterations=st.integers(0, 12),
+    max_constrained=st.floats(0.0, 1.0),
+    faces=st.integers(20, 400),
+)
+def test_any_parameters_give_a_valid_exact_mesh(eta, lam, iterations, max_constrained, faces):
+    img = shapes_image(7, 72, 56)
+    m, parts = artistic_mesh(
+        img,
+        faces,
+        np.random.default_rng(0),
+        eta=eta,
+        lam=lam,
+        iterations=iterations,
+        max_constrained=max_constrained,
+    )
+    m.validate()
+    assert m.n_faces == faces
+    assert parts.constraints.cost <= max(int(max_constrained * (faces + 2)), 4)
+
+
+def test_cdt_failure_falls_back_without_constraints(monkeypatch):
+    import lowpoly.methods.artistic as art
+
+    real = art.delaunay
+
+    def refuse(points, constraints=None):
+        if constraints is not None and len(constraints):
+            raise RuntimeError("refused")
+        return real(points)
+
+    monkeypatch.setattr(art, "delaunay", refuse)
+    m, parts = artistic_mesh(shapes_image(3), 300, np.random.default_rng(0))
+    m.validate()
+    assert m.n_faces == 300
+    assert parts.constraints_dropped == len(parts.constraints.segments) > 0
+    assert m.meta["constrained_segments"] == 0
+
+
 def test_constraints_on_a_photo_are_unions_of_mesh_edges():
     img = load_image("example:astronaut")[::2, ::2]
     m, parts = artistic_mesh(img, 1500, np.random.default_rng(3))

@@ -220,7 +220,8 @@ def artistic_mesh(
 
     # 4.1 feature edges → constrained points and segments
     chains = edge_chains(image)
-    lines = simplify_all(chains, li, eps, wid, hgt, min_length=0.5 * li)
+    # chains far beyond the budget could never be kept: don't simplify them
+    lines = simplify_all(chains, li, eps, wid, hgt, min_length=0.5 * li, max_points=2 * budget + 64)
     snap = min(0.2 * li, 0.45 * spacing)
     cons = constrained_edges(lines, wid, hgt, snap=snap, gap=gap, budget=budget, border_snap=max(snap, 2.0))
     tm["edges"] = time.perf_counter() - t0
@@ -236,10 +237,11 @@ def artistic_mesh(
     t = time.perf_counter()
     n_border, n_free = _counts(faces, n_target, wid, hgt, li, cons)
     _, sal = salient_region(image)
-    yy, xx = np.mgrid[0:hgt, 0:wid]
-    allowed = (dist >= gap) & (xx >= 1) & (xx < wid - 1) & (yy >= 1) & (yy < hgt - 1)
-    if allowed.sum() < n_free:
-        allowed = (xx >= 1) & (xx < wid - 1) & (yy >= 1) & (yy < hgt - 1)
+    inside = np.zeros((hgt, wid), bool)
+    inside[1:-1, 1:-1] = True  # free points keep a pixel off the border
+    allowed = inside & (dist >= gap)
+    if np.count_nonzero(allowed) < n_free:
+        allowed = inside
     fg, bg = allowed & sal, allowed & ~sal
     n_s = int(round(lam * n_free)) if fg.any() and bg.any() else 0
     n_s = min(n_s, int(fg.sum()))
@@ -248,11 +250,11 @@ def artistic_mesh(
         n_s, n_b = n_free - int(bg.sum()), int(bg.sum())
     free = np.concatenate([_draw(fg, n_s, rng), _draw(bg, n_b, rng)]) if n_free else np.empty((0, 2))
     # CVT density under weight ρ goes as ρ^½: weight the salient region by r² so relaxation keeps the split
-    rho = np.ones((hgt, wid))
+    rho = np.ones((hgt, wid), np.float32)
     if n_s and n_b:
         r = (n_s / fg.sum()) / (n_b / bg.sum())
         rho[sal] = float(np.clip(r * r, 1e-3, 1e3))
-    weight = flow / 255.0 * rho
+    weight = flow * np.float32(1 / 255) * rho
     border = border_points(wid, hgt, n_border + 4)
     border = border[
         ~(((border[:, 0] == 0) | (border[:, 0] == wid)) & ((border[:, 1] == 0) | (border[:, 1] == hgt)))

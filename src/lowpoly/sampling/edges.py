@@ -94,16 +94,23 @@ def simplify_all(
     width: float,
     height: float,
     min_length: float = 0.0,
+    max_points: int | None = None,
 ) -> list[np.ndarray]:
-    """`simplify_chain` on every chain at least `min_length` long (arc length), longest first."""
+    """`simplify_chain` on every chain at least `min_length` long (arc length), longest first.
+
+    With `max_points`, stop once the polylines hold that many vertices (the rest could not fit a budget)."""
     lengths = np.array([np.hypot(*np.diff(c, axis=0).T).sum() for c in chains]) if chains else np.zeros(0)
     order = np.argsort(-lengths, kind="stable")
-    out = []
+    out, total = [], 0
     for i in order:
-        if lengths[i] >= min_length and lengths[i] > 0:
-            s = simplify_chain(chains[i], epsilon, max_length)
-            if len(s) >= 2:
-                out.append(s)
+        if lengths[i] < min_length or lengths[i] <= 0:
+            break
+        s = simplify_chain(chains[i], epsilon, max_length)
+        if len(s) >= 2:
+            out.append(s)
+            total += len(s)
+            if max_points is not None and total >= max_points:
+                break
     return out
 
 
