@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import statistics
 import sys
-import time
 
 import cv2
 import numpy as np
@@ -51,11 +50,11 @@ def _speed(quick: bool) -> tuple[list[list], dict]:
     # 12 MP: a bounded working resolution (--size), the mesh returned at full size
     big = np.clip(cv2.resize(src, (4000, 3000), interpolation=cv2.INTER_CUBIC), 0, 1)
     for size in (1024, 2048):
-        t = time.perf_counter()
-        m = stylize(big, method="artistic", faces=2000, size=size)
-        dt = time.perf_counter() - t
+        r12 = 1 if quick else 3
+        ta, _, m = timed(stylize, big, method="artistic", faces=2000, size=size, repeat=r12, warmup=0)
+        td, _, _ = timed(stylize, big, method="delaunay", faces=2000, size=size, repeat=r12, warmup=0)
         ok = m.width == 4000 and m.height == 3000 and m.is_valid() and m.n_faces == 2000
-        rows.append([f"4000×3000 (12 MP), --size {size}", 2000, m.n_faces, dt, float("nan"), float("nan")])
+        rows.append([f"4000×3000 (12 MP), --size {size}", 2000, m.n_faces, ta, td, ta / td])
         med[f"12MP size {size} valid at full size"] = float(ok)
         if quick:
             break

@@ -40,7 +40,7 @@ from scipy.spatial import cKDTree
 
 from ..color.faces import apply_palette, face_colors
 from ..color.space import lab_to_srgb, srgb_to_lab
-from ..errors import InputError
+from ..errors import InputError, MeshError
 from ..image import resize
 from ..mesh import Mesh
 from ..sampling import border_count, border_points, image_signature
@@ -83,11 +83,14 @@ def default_points(width: float, height: float, eta: float = 0.02) -> int:
     return int(np.floor(width / li + 1e-9) * np.floor(height / li + 1e-9))
 
 
-def salient_region(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(saliency map, salient mask): Hou et al. 2012 image signature, thresholded by Otsu's method."""
+def salient_region(image: np.ndarray, blur: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """(saliency map, salient mask): Hou et al. 2012 image signature, thresholded by Otsu's method.
+
+    `blur` is the Gaussian σ as a share of the 64 px thumbnail: Hou et al.'s 0.045 predicts eye fixations;
+    a wider blur joins them into object regions, which is what the λ split needs."""
     from skimage.filters import threshold_otsu
 
-    sal = image_signature(image)
+    sal = image_signature(image, 64, blur)
     if float(sal.max()) <= float(sal.min()):
         return sal, np.zeros(sal.shape, bool)
     return sal, sal > threshold_otsu(sal)
@@ -142,7 +145,8 @@ def _separate(p, kind, distance, gap, rng, allowed, width, height, rounds=30) ->
                 length = height if side in (LEFT, RIGHT) else width
                 t = rng.uniform(gap, length - gap, len(sel))
                 p[sel, 1 if side in (LEFT, RIGHT) else 0] = t
-    raise RuntimeError("could not separate the sample points; ask for fewer faces or a larger --size")
+    # cannot happen at the densities `artistic_mesh` accepts (≤ 1 point per 4 px, gap ≤ 0.3 × spacing)
+    raise MeshError([f"{int(bad.sum())} sample points could not be separated by {gap:.3g} px"])
 
 
 def _counts(faces, points, width, height, li, cons: Constraints) -> tuple[int, int]:
