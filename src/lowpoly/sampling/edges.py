@@ -79,12 +79,16 @@ def simplify_chain(chain: np.ndarray, epsilon: float, max_length: float) -> np.n
         return chain[[0, -1]]
     dp[0], dp[-1] = chain[0], chain[-1]  # the chain's own end points, in float precision
     seg = np.diff(dp, axis=0)
-    pieces = np.maximum(np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / max_length - 1e-9), 1).astype(int)
-    out = [dp[:1]]
-    for k, n in enumerate(pieces):
-        t = (np.arange(1, n + 1) / n)[:, None]
-        out.append(dp[k] + t * seg[k])
-    return np.concatenate(out)
+    pieces = np.maximum(np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / max_length - 1e-9), 1).astype(np.int64)
+    if (pieces == 1).all():
+        return dp
+    # segment k contributes the points dp[k] + (j / n_k) · seg[k], j = 1 … n_k
+    k = np.repeat(np.arange(len(seg)), pieces)
+    j = np.arange(len(k)) - np.repeat(np.cumsum(pieces) - pieces, pieces) + 1
+    t = (j / pieces[k])[:, None]
+    out = np.concatenate([dp[:1], dp[k] + t * seg[k]])
+    out[np.cumsum(pieces)] = dp[1:]  # the Douglas–Peucker vertices exactly
+    return out
 
 
 def simplify_all(
@@ -197,8 +201,13 @@ def _segment_ok(a, b, pts, segs, n_segs, n_fixed, gap, cos_min, w, h):
     for q in range(n_fixed):  # corners belong to no segment
         if q != a and q != b and _pt_seg(pts[q, 0], pts[q, 1], ax, ay, bx, by) < gap:
             return 1
+    lox, hix = min(ax, bx) - gap, max(ax, bx) + gap
+    loy, hiy = min(ay, by) - gap, max(ay, by) + gap
     for s in range(n_segs):
         c, d = segs[s, 0], segs[s, 1]
+        cx, cy, dx, dy = pts[c, 0], pts[c, 1], pts[d, 0], pts[d, 1]
+        if max(cx, dx) < lox or min(cx, dx) > hix or max(cy, dy) < loy or min(cy, dy) > hiy:
+            continue  # bounding boxes (grown by the gap) apart: nothing to check
         if (c == a and d == b) or (c == b and d == a):
             return 2
         if c == a or c == b or d == a or d == b:
@@ -238,9 +247,12 @@ def _build(verts, offsets, n_fixed, cap, snap, gap, cos_min, budget, bord, w, h)
         chain_dropped = 0
         for k in range(offsets[c], offsets[c + 1]):
             x, y = verts[k, 0], verts[k, 1]
-            j, best = -1, snap
+            j, best = -1, snap * snap
             for q in range(n_pts):
-                d = np.sqrt((pts[q, 0] - x) ** 2 + (pts[q, 1] - y) ** 2)
+                ex = pts[q, 0] - x
+                if ex > snap or ex < -snap:
+                    continue
+                d = ex * ex + (pts[q, 1] - y) ** 2
                 if d <= best:
                     j, best = q, d
             if j < 0:
