@@ -35,6 +35,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -176,6 +177,7 @@ def artistic_mesh(
     points: int | None = None,
     max_constrained: float = 0.5,
     dp_epsilon: float | None = None,
+    rho_blur: float = 1.0,
     progress: bool = False,
 ) -> tuple[Mesh, Parts]:
     """An uncolored artistic low-poly mesh of `image` and what was computed on the way.
@@ -200,6 +202,8 @@ def artistic_mesh(
         Largest share of the faces the constrained points may take (their chains are kept longest first).
     dp_epsilon : float, optional
         Douglas–Peucker tolerance in px (default L_i / 10, at least 1 px).
+    rho_blur : float
+        Gaussian σ, in units of L_i, smoothing the CVT density factor ρ across the salient region's edge.
 
     Returns
     -------
@@ -258,6 +262,8 @@ def artistic_mesh(
     if n_s and n_b:
         r = (n_s / fg.sum()) / (n_b / bg.sum())
         rho[sal] = float(np.clip(r * r, 1e-3, 1e3))
+        if rho_blur > 0:  # a gradual density step: a hard one leaves long spikes around the salient region
+            rho = cv2.GaussianBlur(rho, (0, 0), rho_blur * li)
     weight = flow * np.float32(1 / 255) * rho
     border = border_points(wid, hgt, n_border + 4)
     border = border[
