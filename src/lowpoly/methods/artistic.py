@@ -108,6 +108,16 @@ def _draw(region: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     return np.stack([x + 0.5 + off[:, 0], y + 0.5 + off[:, 1]], axis=1)
 
 
+def _blur(a: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian blur with a large σ, done on a grid coarse enough for σ to span 4 cells (fast at any size)."""
+    h, w = a.shape
+    k = min(1.0, 4.0 / sigma)
+    if k >= 0.5:
+        return cv2.GaussianBlur(a, (0, 0), sigma)
+    small = cv2.resize(a, (max(2, round(w * k)), max(2, round(h * k))), interpolation=cv2.INTER_AREA)
+    return cv2.resize(cv2.GaussianBlur(small, (0, 0), sigma * k), (w, h), interpolation=cv2.INTER_LINEAR)
+
+
 def _sides(points: np.ndarray, width: float, height: float) -> np.ndarray:
     k = np.full(len(points), FREE)
     k[points[:, 1] == height] = BOTTOM
@@ -263,7 +273,7 @@ def artistic_mesh(
         r = (n_s / fg.sum()) / (n_b / bg.sum())
         rho[sal] = float(np.clip(r * r, 1e-3, 1e3))
         if rho_blur > 0:  # a gradual density step: a hard one leaves long spikes around the salient region
-            rho = cv2.GaussianBlur(rho, (0, 0), rho_blur * li)
+            rho = _blur(rho, rho_blur * li)
     weight = flow * np.float32(1 / 255) * rho
     border = border_points(wid, hgt, n_border + 4)
     border = border[
