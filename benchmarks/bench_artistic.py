@@ -94,13 +94,20 @@ def _quality(quick: bool, faces: int = 512) -> tuple[list[list], list[str]]:
     header = ["image"]
     for label, *_ in methods:
         header += [f"{label} PSNR", f"{label} fairness"]
-    return rows, header
+    d, a = np.array(per["delaunay"]), np.array(per["artistic (plain)"])
+    summary = (
+        f"`artistic` (plain) has a higher PSNR than `delaunay` on {int((a[:, 0] > d[:, 0]).sum())} of "
+        f"{len(a)} images (mean {a[:, 0].mean() - d[:, 0].mean():+.2f} dB) and fairer triangles on "
+        f"{int((a[:, 1] > d[:, 1]).sum())} of {len(a)} (mean {a[:, 1].mean():.3f} vs {d[:, 1].mean():.3f}; "
+        f"SA<10° {a[:, 2].mean():.1f} % vs {d[:, 2].mean():.1f} %)."
+    )
+    return rows, header, summary
 
 
 def run(quick: bool = False) -> str:
     """The markdown section of this suite."""
     speed, stages = _speed(quick)
-    qrows, qhead = _quality(quick)
+    qrows, qhead, qsummary = _quality(quick)
     out = ["## Method `artistic` (Gai & Wang)", ""]
     out.append(
         "End-to-end `stylize` time (load excluded; edges, saliency, flow field, CVT, CDT, band color, "
@@ -127,10 +134,9 @@ def run(quick: bool = False) -> str:
         out.append("`thinning` is not registered in this build, so it is left out of the table.")
         out.append("")
     out.append(
-        "The paper reports 3.4 s at 512² (CVT 1.6 s); here the whole method runs in a fraction of a "
-        "second because each Lloyd step is one labelled distance transform and three bincounts on a grid "
-        "bounded by the point count. Edge constraints and the flow-field CVT give fairer triangles than "
-        "random weighted sampling, and the constrained edges follow contours, which raises PSNR."
+        qsummary + " The paper reports 3.4 s at 512² (CVT 1.6 s); here each Lloyd step is one labelled "
+        "distance transform and three bincounts on a grid bounded by the point count, and about half of the "
+        "end-to-end time is the 40–60 % band coloring."
     )
     return "\n".join(out)
 
