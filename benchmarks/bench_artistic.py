@@ -110,7 +110,7 @@ def run(quick: bool = False) -> str:
     qrows, qhead, qsummary = _quality(quick)
     out = ["## Method `artistic` (Gai & Wang)", ""]
     out.append(
-        "End-to-end `stylize` time (load excluded; edges, saliency, flow field, CVT, CDT, band color, "
+        "End-to-end `stylize` time (input given as an array; edges, saliency, flow field, CVT, CDT, band color, "
         "validation), medians, with `delaunay` at the same face count in the same run:"
     )
     out.append("")
