@@ -94,6 +94,19 @@ def test_any_parameters_give_a_valid_exact_mesh(eta, lam, iterations, max_constr
     assert parts.constraints.cost <= max(int(max_constrained * (faces + 2)), 4)
 
 
+@settings(max_examples=30, deadline=None)
+@given(w=st.integers(2, 14), h=st.integers(2, 14), data=st.data())
+def test_tiny_images_give_a_mesh_or_a_clear_error(w, h, data):
+    faces = data.draw(st.integers(2, 2 * w * h))
+    img = np.random.default_rng(w * 100 + h).random((h, w, 3)).astype(np.float32)
+    try:
+        m = stylize(img, method="artistic", faces=faces, size=None)
+    except InputError as e:
+        assert "faces" in str(e) and "\n" not in str(e)
+        return
+    assert m.n_faces == faces and m.is_valid()
+
+
 def test_cdt_failure_falls_back_without_constraints(monkeypatch):
     import lowpoly.methods.artistic as art
 

@@ -227,10 +227,11 @@ def artistic_mesh(
     n_target = points if faces is None else (faces + 2) // 2
     if not n_target:  # None or 0: the paper's default N
         n_target = default_points(wid, hgt, eta)
-    if n_target > wid * hgt // 4:
+    most = max(wid * hgt // 4, 4)
+    if n_target > most:
         raise InputError(
-            f"method 'artistic' places at most one point per 4 pixels ({wid * hgt // 4} points, about "
-            f"{wid * hgt // 2} faces at {wid}x{hgt}); ask for fewer faces or a larger --size"
+            f"method 'artistic' places at most one point per 4 pixels ({most} points, about "
+            f"{max(2 * most - 6, 2)} faces at {wid}x{hgt}); ask for fewer faces or a larger --size"
         )
     spacing = np.sqrt(wid * hgt / max(n_target, 1))
     gap = min(gap, 0.3 * spacing)
@@ -257,6 +258,11 @@ def artistic_mesh(
     _, sal = salient_region(image)
     inside = np.zeros((hgt, wid), bool)
     inside[1:-1, 1:-1] = True  # free points keep a pixel off the border
+    if np.count_nonzero(inside) < n_free:
+        raise InputError(
+            f"method 'artistic' needs {n_free} points inside the {wid}x{hgt} image, which has room for "
+            f"{np.count_nonzero(inside)}; ask for fewer faces or a larger --size"
+        )
     allowed = inside & (dist >= gap)
     if np.count_nonzero(allowed) < n_free:
         allowed = inside
