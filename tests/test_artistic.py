@@ -335,6 +335,20 @@ def test_lloyd_border_points_slide_on_their_side():
     assert 0 < out[8, 0] < w and 0 < out[8, 1] < h
 
 
+@pytest.mark.parametrize("source", ["random", "example:coffee"])
+def test_band_colors_match_the_core_band_statistic(source):
+    from lowpoly.color.band import band_colors
+    from lowpoly.color.faces import face_colors
+
+    if source == "random":
+        img = np.random.default_rng(0).random((90, 120, 3)).astype(np.float32)
+    else:
+        img = load_image(source)[::3, ::3]
+    m, _ = artistic_mesh(img, 700, np.random.default_rng(1))
+    a, b = band_colors(m, img), face_colors(m, img, "band")
+    assert np.abs(a - b).max() < 2e-3 and np.abs(a - b).mean() < 1e-5
+
+
 def test_post_colors_noise_and_saturation():
     rng = np.random.default_rng(0)
     cols = rng.uniform(0.2, 0.8, (200, 3))

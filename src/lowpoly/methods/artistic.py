@@ -39,6 +39,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..color.band import band_colors
 from ..color.faces import apply_palette, face_colors
 from ..color.space import lab_to_srgb, srgb_to_lab
 from ..errors import InputError, MeshError
@@ -409,6 +410,8 @@ def run(
     mesh, _ = artistic_mesh(geo, faces, rng, eta, lam, iterations, points, max_constrained, progress=progress)
     if geo is not image:
         mesh = mesh.scaled(wid, hgt)
-    cols = post_colors(face_colors(mesh, image, stat), rng, noise, saturation)
+    # the band statistic through the compiled path (same colors as face_colors(..., "band"), ~2× faster)
+    cols = band_colors(mesh, image) if stat == "band" else face_colors(mesh, image, stat)
+    cols = post_colors(cols, rng, noise, saturation)
     cols, idx = apply_palette(cols, palette, colors)
     return mesh.replace(colors=cols, palette=palette if idx is not None else None, palette_index=idx)
