@@ -110,8 +110,8 @@ def run(quick: bool = False) -> str:
     qrows, qhead, qsummary = _quality(quick)
     out = ["## Method `artistic` (Gai & Wang)", ""]
     out.append(
-        "End-to-end `stylize` time (input given as an array; edges, saliency, flow field, CVT, CDT, band color, "
-        "validation), medians, with `delaunay` at the same face count in the same run:"
+        "End-to-end `stylize` time (input given as an array; edges, saliency, flow field, CVT, CDT, band "
+        "color, validation), medians, with `delaunay` at the same face count in the same run:"
     )
     out.append("")
     out.append(table(["image", "faces asked", "faces", "artistic s", "delaunay s", "ratio"], speed))
@@ -135,8 +135,8 @@ def run(quick: bool = False) -> str:
         out.append("")
     out.append(
         qsummary + " The paper reports 3.4 s at 512² (CVT 1.6 s); here each Lloyd step is one labelled "
-        "distance transform and three bincounts on a grid bounded by the point count, and about half of the "
-        "end-to-end time is the 40–60 % band coloring."
+        "distance transform and three bincounts on a grid bounded by the point count, and the 40–60 % band "
+        "coloring is one compiled pass (`color/band.py`)."
     )
     return "\n".join(out)
 
