@@ -55,6 +55,10 @@ def test_hits_exact_count_and_stays_valid(n_inner, n_border, seed, frac):
     m = random_mesh(n_inner, n_border, seed)
     m.validate()
     target = int(round(2 + frac * (m.n_faces - 2)))
+    if len(m.boundary_vertices) == 4 and (m.n_faces - target) % 2:
+        with pytest.raises(SimplifyError, match="border collapse removes 1"):
+            simplify(m, target)  # only corners on the border: the face count's parity cannot change
+        target -= 1
     s = simplify(m, target)
     assert s.n_faces == target
     s.validate()
@@ -94,13 +98,15 @@ def test_colors_are_carried_from_surviving_faces():
 @given(seed=st.integers(0, 10_000), safe=st.booleans())
 def test_border_vertices_stay_on_their_side(seed, safe):
     m = random_mesh(150, 20, seed)
-    s, vidx, _ = simplify(m, 60, safe=safe, return_maps=True)
+    s, vidx, _ = simplify(m, 61, safe=safe, return_maps=True)
+    old = vidx >= 0  # -1: a vertex the final border split added
+    vidx = vidx[old]
     before = side_mask(m.vertices, m.width, m.height)[vidx]
-    after = side_mask(s.vertices, s.width, s.height)
+    after = side_mask(s.vertices[old], s.width, s.height)
     # a surviving border vertex keeps every side it was on
     assert np.all(after[before])
     # border vertices moved only along their side
-    moved = s.vertices - m.vertices[vidx]
+    moved = s.vertices[old] - m.vertices[vidx]
     assert np.all(moved[before[:, 0] | before[:, 2], 0] == 0)
     assert np.all(moved[before[:, 1] | before[:, 3], 1] == 0)
 
@@ -134,14 +140,16 @@ def test_min_angle_and_min_area_thresholds():
     m = random_mesh(400, 20, seed=4, w=128, h=128)
     s = simplify(m, 150, min_angle=12.0, min_area=2.0)
     s.validate()
-    if not s.meta["simplify"]["relaxed"]:
-        # every face a collapse created meets the thresholds; faces never touched keep their old shape
-        new = ~np.isin(np.arange(s.n_faces), [])
-        changed = np.array([not any(np.all(m.vertices[m.faces] == s.vertices[f], axis=(1, 2)))
-                            for f in s.faces])
-        ang = np.degrees(s.angles.min(axis=1))
-        assert np.all(ang[changed & new] >= 12.0 - 1e-9)
-        assert np.all(s.areas[changed] >= 2.0 - 1e-9)
+    assert not s.meta["simplify"]["relaxed"]
+    # every face a collapse created meets the thresholds (faces never touched keep their old shape)
+    old = {tuple(np.round(t, 9).ravel()) for t in m.vertices[m.faces]}
+    created = np.array([tuple(np.round(t, 9).ravel()) not in old for t in s.vertices[s.faces]])
+    assert created.sum() > 50
+    assert np.all(np.degrees(s.angles.min(axis=1))[created] >= 12.0 - 1e-9)
+    assert np.all(s.areas[created] >= 2.0 - 1e-9)
+    # without the thresholds the same simplification creates worse faces
+    plain = simplify(m, 150)
+    assert np.degrees(plain.angles.min(axis=1)).min() < np.degrees(s.angles.min(axis=1)[created]).min()
 
 
 # -- the quadrics ------------------------------------------------------------------------------------------

@@ -342,16 +342,15 @@ def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start,
 
 
 @njit(cache=True)
-def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, eps2):
+def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, amin2, min_angle, eps2):
     """Collapse edges of the mesh (P, faces) in order of quadric cost until exactly `target` faces remain.
 
     `amin2` is twice the smallest face area a collapse may create, `min_angle` the smallest angle (radians,
     0 = off); when no collapse passes them, both are relaxed once (to twice the area `eps2`, no angle).
-    Mutates P, faces and K. Returns (status, alive vertices, alive faces, number of collapses, relaxed)."""
+    Mutates P, faces, K, side, fixed and the alive flags `valive`, `falive` (so a second call continues
+    where the first stopped). Returns (status, number of collapses, relaxed)."""
     V = P.shape[0]
     F = faces.shape[0]
-    valive = np.ones(V, np.bool_)
-    falive = np.ones(F, np.bool_)
     count = np.zeros(V, np.int64)
     start = np.zeros(V, np.int64)
     cap = 6 * F + 64
@@ -363,7 +362,16 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
     out = np.zeros(2)
     heap = [(0.0, 0, 0, 0, 0)]
     heap.pop()
-    nalive = F
+    nalive = 0
+    for f in range(F):
+        if falive[f]:
+            nalive += 1
+    # removable border vertices: F ≡ (border vertices) mod 2, so an odd number of faces left to remove
+    # needs one of them; never spend the last one while that is the case
+    nside = 0
+    for v in range(V):
+        if valive[v] and side[v] != 0 and not fixed[v]:
+            nside += 1
     ncoll = 0
     relaxed = False
     cur_min_angle = min_angle
@@ -379,7 +387,7 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
                     cur_amin2 = eps2
                     relaxed = True
                 else:
-                    return STUCK, valive, falive, ncoll, relaxed
+                    return STUCK, ncoll, relaxed
             heap = [(0.0, 0, 0, 0, 0)]
             heap.pop()
             for v in range(V):
@@ -403,6 +411,8 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
             continue
         if nalive - ns < target:
             continue  # one face to go: only a border collapse (one face) fits
+        if ns == 1 and nside == 1 and (nalive - 1 - target) % 2 == 1:
+            continue  # the last removable border vertex must stay for the final, odd step
         # survivor: the fixed end, else a border end, else the lower index
         if fixed[w] or (not fixed[u] and side[w] != 0 and side[u] == 0):
             s, g = w, u
@@ -446,6 +456,8 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
         for i in range(K.shape[1]):
             for j in range(K.shape[2]):
                 K[s, i, j] += K[g, i, j]
+        if ns == 1:
+            nside -= 1  # a border collapse removes one border vertex
         side[s] = side[s] | side[g]
         fixed[s] = fixed[s] or fixed[g]
         version[s] += 1
@@ -453,4 +465,4 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
         progressed = True
         _push_vertex_edges(heap, s, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag,
                            version, W, H, safe, cur_amin2, cur_min_angle, False, out)
-    return OK, valive, falive, ncoll, relaxed
+    return OK, ncoll, relaxed

@@ -37,6 +37,25 @@ def _sides(mesh: Mesh) -> np.ndarray:
     return (s[:, 0] * 1 + s[:, 1] * 2 + s[:, 2] * 4 + s[:, 3] * 8).astype(np.int64)
 
 
+def _split_longest_border_edge(verts, faces, fidx, vidx):
+    """Insert the midpoint of the longest border edge: its face becomes two (the new one keeps the color).
+
+    The new vertex gets index -1 in the vertex map (it has no vertex of the input)."""
+    half = geometry.boundary_edges(faces)
+    length = np.linalg.norm(verts[half[:, 1]] - verts[half[:, 0]], axis=1)
+    a, b = half[np.argmax(length)]
+    f = int(np.flatnonzero(((faces == a) | (faces == b)).sum(axis=1) == 2)[0])
+    m = len(verts)
+    verts = np.concatenate([verts, [(verts[a] + verts[b]) / 2]])
+    old = faces[f].copy()
+    k = int(np.flatnonzero(old == a)[0])  # the face runs a → b at corner k (it owns the directed edge)
+    c = old[(k + 2) % 3]
+    faces = faces.copy()
+    faces[f] = [a, m, c]
+    faces = np.concatenate([faces, [[m, b, c]]])
+    return verts, faces, np.append(fidx, fidx[f]), np.append(vidx, -1)
+
+
 def vertex_quadrics(
     mesh: Mesh,
     attributes: np.ndarray | None = None,
@@ -112,7 +131,8 @@ def simplify(
         degrees (safe mode). When no collapse passes them they are dropped for the rest of the run and
         ``meta["simplify"]["relaxed"]`` is True.
     return_maps : bool
-        Also return, for each vertex and face of the result, its index in `mesh`.
+        Also return, for each vertex and face of the result, its index in `mesh` (−1 for the one vertex
+        a final border split may add; see Notes).
 
     Returns
     -------
@@ -133,7 +153,10 @@ def simplify(
     border vertex only moves along its side, an edge between two border vertices collapses only along the
     border, and the link condition keeps the mesh a manifold (in both modes, as libigl's qslim does). An
     interior collapse removes two faces and a border one removes one, so the last step is a border collapse
-    when one face is left to remove.
+    when one face is left to remove; the last free border vertex is kept while an odd number of faces is
+    left to remove. In the rare case that no border collapse is allowed at that last step, one more
+    interior edge is collapsed and the longest border edge is split at its midpoint (+1 face, never an
+    inversion; ``meta["simplify"]["split"]`` is True).
     """
     if not isinstance(mesh, Mesh):
         raise InputError(f"simplify needs a lowpoly Mesh, got {type(mesh).__name__}")
@@ -152,15 +175,29 @@ def simplify(
         if lk.dtype != bool or len(lk) != V:
             raise InputError(f"locked must be a boolean array with one entry per vertex ({V})")
         fixed |= lk
+    if (mesh.n_faces - faces) % 2 and not np.any((side > 0) & ~fixed):
+        raise SimplifyError(
+            f"cannot simplify {mesh.n_faces} faces to {faces}: an interior collapse removes 2 faces and only a "
+            "border collapse removes 1, and this mesh has no free border vertex besides the corners; ask for "
+            f"{faces - 1} or {faces + 1} faces"
+        )
     domain = mesh.width * mesh.height
     eps = 1e-8 * domain
     amin = eps if min_area is None else max(float(min_area), eps)
     ang = 0.0 if min_angle is None else np.radians(float(min_angle))
     P = np.array(mesh.vertices, np.float64)
     Fa = np.array(mesh.faces, np.int64)
-    status, valive, falive, ncoll, relaxed = _collapse.collapse_to(
-        P, Fa, K, side, fixed.copy(), faces, mesh.width, mesh.height, bool(safe), 2 * amin, ang, 2 * eps
-    )
+    valive = np.ones(V, bool)
+    falive = np.ones(mesh.n_faces, bool)
+    fixed = fixed.copy()
+    args = (mesh.width, mesh.height, bool(safe), 2 * amin, ang, 2 * eps)
+    status, ncoll, relaxed = _collapse.collapse_to(P, Fa, K, side, fixed, valive, falive, faces, *args)
+    split = False
+    if status != _collapse.OK and falive.sum() == faces + 1:
+        # one face to go and no border collapse allowed: collapse one more interior edge, then split the
+        # longest border edge (which adds one face and can never invert one)
+        status, n2, r2 = _collapse.collapse_to(P, Fa, K, side, fixed, valive, falive, faces - 1, *args)
+        ncoll, relaxed, split = ncoll + n2, relaxed or r2, status == _collapse.OK
     if status != _collapse.OK:
         raise SimplifyError(
             f"cannot simplify to {faces} faces: no allowed collapse is left at {int(falive.sum())} faces "
@@ -178,9 +215,11 @@ def simplify(
     verts[(s & 2) > 0, 1] = 0.0
     verts[(s & 4) > 0, 0] = mesh.width
     verts[(s & 8) > 0, 1] = mesh.height
+    if split:
+        verts, new_faces, fidx, vidx = _split_longest_border_edge(verts, new_faces, fidx, vidx)
     meta = dict(mesh.meta)
     meta["simplify"] = {"from_faces": mesh.n_faces, "collapses": int(ncoll), "safe": bool(safe),
-                        "relaxed": bool(relaxed)}
+                        "relaxed": bool(relaxed), "split": bool(split)}
     out = Mesh(
         verts,
         new_faces,
