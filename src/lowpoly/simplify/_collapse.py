@@ -127,12 +127,13 @@ def _star_faces(v, start, count, refs, faces, falive, out):
 
 @njit(cache=True)
 def _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag, W, H, safe,
-              amin2, min_angle, out):
+              amin2, min_angle, fallback, out):
     """Cost and placement of collapsing edge (u, w).
 
     Returns (cost, n_shared_faces) with the placement in out[0:2]; cost is +inf when the collapse is not
     allowed (not an edge, both ends fixed, leaves a side, breaks the link condition, or — when `safe` —
-    every candidate placement inverts or degenerates a face of the one-ring)."""
+    every candidate placement inverts or degenerates a face of the one-ring). Without `fallback` only the
+    quadric's optimum is a candidate (libigl's qslim), and a singular quadric makes the edge +inf."""
     inf = np.inf
     if not (valive[u] and valive[w]) or u == w:
         return inf, 0
@@ -240,7 +241,9 @@ def _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs
                 ccost[ci] = c
             elif ci > 0:
                 ccost[ci] = _cost(Ks, z)
-        ncand = 4
+            if not fallback:
+                break
+        ncand = 4 if fallback else 1
     # take the cheapest candidate that passes the checks
     order = np.argsort(ccost[:ncand])
     for oi in range(ncand):
@@ -310,7 +313,7 @@ def _compact(start, count, refs, faces, falive, valive):
 
 @njit(cache=True)
 def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag,
-                       version, W, H, safe, amin2, min_angle, only_upper, out):
+                       version, W, H, safe, amin2, min_angle, fallback, only_upper, out):
     """Evaluate and push every edge (v, n) around v (only n > v when `only_upper`)."""
     nbr = np.empty(3 * count[v], np.int64)
     nn = 0
@@ -334,7 +337,7 @@ def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start,
         if only_upper and x < v:
             continue
         c, ns = _evaluate(v, x, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag, W, H,
-                          safe, amin2, min_angle, out)
+                          safe, amin2, min_angle, fallback, out)
         if c < np.inf:
             heapq.heappush(heap, (c, v, x, version[v], version[x]))
             pushed += 1
@@ -342,7 +345,8 @@ def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start,
 
 
 @njit(cache=True)
-def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, amin2, min_angle, eps2):
+def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, amin2, min_angle, eps2,
+                fallback):
     """Collapse edges of the mesh (P, faces) in order of quadric cost until exactly `target` faces remain.
 
     `amin2` is twice the smallest face area a collapse may create, `min_angle` the smallest angle (radians,
@@ -392,8 +396,9 @@ def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, am
             heap.pop()
             for v in range(V):
                 if valive[v]:
-                    _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start, count, refs,
-                                       mark, tag, version, W, H, safe, cur_amin2, cur_min_angle, True, out)
+                    _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start, count,
+                                       refs, mark, tag, version, W, H, safe, cur_amin2, cur_min_angle,
+                                       fallback, True, out)
             need_rebuild = False
             progressed = False
         if len(heap) == 0:
@@ -403,7 +408,7 @@ def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, am
         if not (valive[u] and valive[w]) or version[u] != vu or version[w] != vw:
             continue  # stale: an end changed since this entry was pushed
         c, ns = _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag, W, H,
-                          safe, cur_amin2, cur_min_angle, out)
+                          safe, cur_amin2, cur_min_angle, fallback, out)
         if c == np.inf:
             continue  # no longer allowed (a neighbour moved); it comes back when an end changes
         if c > c0 * (1.0 + 1e-9) + 1e-300:
@@ -464,5 +469,5 @@ def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, am
         ncoll += 1
         progressed = True
         _push_vertex_edges(heap, s, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag,
-                           version, W, H, safe, cur_amin2, cur_min_angle, False, out)
+                           version, W, H, safe, cur_amin2, cur_min_angle, fallback, False, out)
     return OK, ncoll, relaxed

@@ -102,6 +102,7 @@ def simplify(
     safe: bool = True,
     min_area: float | None = None,
     min_angle: float | None = None,
+    fallback: bool = True,
     return_maps: bool = False,
 ):
     """Collapse edges of `mesh` in order of quadric error until exactly `faces` faces remain.
@@ -130,6 +131,10 @@ def simplify(
         Also reject collapses creating a face under `min_area` px² or with an angle under `min_angle`
         degrees (safe mode). When no collapse passes them they are dropped for the rest of the run and
         ``meta["simplify"]["relaxed"]`` is True.
+    fallback : bool
+        True: when the quadric's optimum is singular or fails a check, place at the cheapest of the two
+        ends and the midpoint (GH98 Sec. 4). False: the optimum only, as libigl's qslim (``p = -b A⁻¹``);
+        an edge whose quadric is singular is never collapsed.
     return_maps : bool
         Also return, for each vertex and face of the result, its index in `mesh` (−1 for the one vertex
         a final border split may add; see Notes).
@@ -164,7 +169,9 @@ def simplify(
         raise SimplifyError(f"the face count must be a whole number, got {faces!r}")
     faces = int(faces)
     if faces < 2 or faces > mesh.n_faces:
-        raise SimplifyError(f"cannot simplify {mesh.n_faces} faces to {faces}: ask for 2 to {mesh.n_faces} faces")
+        raise SimplifyError(
+            f"cannot simplify {mesh.n_faces} faces to {faces}: ask for 2 to {mesh.n_faces} faces"
+        )
     V = mesh.n_vertices
     K = vertex_quadrics(mesh, attributes, image, weights, line_weight)
     side = _sides(mesh)
@@ -177,8 +184,8 @@ def simplify(
         fixed |= lk
     if (mesh.n_faces - faces) % 2 and not np.any((side > 0) & ~fixed):
         raise SimplifyError(
-            f"cannot simplify {mesh.n_faces} faces to {faces}: an interior collapse removes 2 faces and only a "
-            "border collapse removes 1, and this mesh has no free border vertex besides the corners; ask for "
+            f"cannot simplify {mesh.n_faces} faces to {faces}: an interior collapse removes 2 faces and only "
+            "a border collapse removes 1, and this mesh has no free border vertex besides the corners; ask for "
             f"{faces - 1} or {faces + 1} faces"
         )
     domain = mesh.width * mesh.height
@@ -190,7 +197,7 @@ def simplify(
     valive = np.ones(V, bool)
     falive = np.ones(mesh.n_faces, bool)
     fixed = fixed.copy()
-    args = (mesh.width, mesh.height, bool(safe), 2 * amin, ang, 2 * eps)
+    args = (mesh.width, mesh.height, bool(safe), 2 * amin, ang, 2 * eps, bool(fallback))
     status, ncoll, relaxed = _collapse.collapse_to(P, Fa, K, side, fixed, valive, falive, faces, *args)
     split = False
     if status != _collapse.OK and falive.sum() == faces + 1:

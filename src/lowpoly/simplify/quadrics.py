@@ -33,20 +33,23 @@ Examples
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .. import geometry
 
 
+@njit(cache=True)
+def _scatter_kernel(faces, per_face, out):
+    for f in range(faces.shape[0]):
+        for k in range(3):
+            out[faces[f, k]] += per_face[f]
+
+
 def _scatter(faces: np.ndarray, per_face: np.ndarray, n_vertices: int) -> np.ndarray:
     """Sum a per-face (F, D, D) array into each of the face's three vertices."""
-    F, D, _ = per_face.shape
-    flat = per_face.reshape(F, D * D)
-    out = np.zeros((n_vertices, D * D))
-    for k in range(3):
-        idx = faces[:, k]
-        for j in range(D * D):
-            out[:, j] += np.bincount(idx, weights=flat[:, j], minlength=n_vertices)
-    return out.reshape(n_vertices, D, D)
+    out = np.zeros((n_vertices,) + per_face.shape[1:])
+    _scatter_kernel(np.ascontiguousarray(faces, np.int64), np.ascontiguousarray(per_face, np.float64), out)
+    return out
 
 
 def face_attribute_quadrics(vertices: np.ndarray, faces: np.ndarray, attributes: np.ndarray) -> np.ndarray:
