@@ -3,10 +3,9 @@
 Importing this package registers every built-in method in `METHODS`.
 """
 
-from . import (
-    delaunay,  # noqa: E402,F401  (registers "delaunay")
-    gh98,  # noqa: E402,F401  (registers "gh98")
-)
 from .registry import METHODS, Method, Option, get_method, register
+
+from . import delaunay  # noqa: E402,F401  (registers "delaunay")
+from . import gh98  # noqa: E402,F401  (registers "gh98")
 
 __all__ = ["METHODS", "Method", "Option", "get_method", "register"]

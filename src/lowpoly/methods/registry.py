@@ -11,9 +11,8 @@ and a progress flag; it returns a colored `Mesh` over that image's domain.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 from ..errors import InputError
 

@@ -185,7 +185,8 @@ def simplify(
     if (mesh.n_faces - faces) % 2 and not np.any((side > 0) & ~fixed):
         raise SimplifyError(
             f"cannot simplify {mesh.n_faces} faces to {faces}: an interior collapse removes 2 faces and only "
-            "a border collapse removes 1, and this mesh has no free border vertex besides the corners; ask for "
+            "a border collapse removes 1, and this mesh has no free border vertex besides the corners; ask "
+            "for "
             f"{faces - 1} or {faces + 1} faces"
         )
     domain = mesh.width * mesh.height
