@@ -52,8 +52,8 @@ def speed(images: dict[str, np.ndarray], sizes: tuple[int, ...], repeat: int) ->
         + table(head, rows)
         + f"\n\nMedian of {repeat} runs on one gallery image (Delaunay mesh of saliency samples, mean face "
         "colors, line quadrics 1e-3; the numba kernel loaded from its cache beforehand). Exact-count "
-        f"fallbacks over {runs} runs (3000 → 512 and → 511 faces, min_angle 10°): {splits} needed the final border split, "
-        f"{relaxed} dropped the angle threshold.\n"
+        f"fallbacks over {runs} runs (3000 → 512 and → 511 faces, min_angle 10°): {splits} needed the final "
+        f"border split, {relaxed} dropped the angle threshold.\n"
     )
 
 
