@@ -293,3 +293,18 @@ def test_unsafe_mode_can_fold_where_safe_mode_does_not():
         folded += int((bad.areas <= 0).sum() > 0 or not bad.is_valid())
         simplify(m, 60).validate()
     assert folded > 0
+
+
+@pytest.mark.parametrize("k", [1, 8])
+def test_any_attribute_dimension_and_the_image_data_term(k):
+    m = random_mesh(200, 12, seed=7)
+    a = np.random.default_rng(0).random((m.n_faces, k))
+    s = simplify(m, 99, attributes=a)
+    assert s.n_faces == 99
+    s.validate()
+    img = np.random.default_rng(1).random((24, 32, 3))
+    t = simplify(m, 98, image=img)
+    assert t.n_faces == 98
+    t.validate()
+    with pytest.raises(InputError, match="attributes"):
+        simplify(m, 50, attributes=a[:-1])
