@@ -247,6 +247,9 @@ def _reference_gh98(mesh: Mesh, target: int, line_weight: float = 1e-3):
         for (a, b), fs in edges.items():
             if len(alive) - len(fs) < target:
                 continue
+            free_border = sum(1 for v in {x for fi in alive for x in F[fi]} if side[v] and v not in fixed)
+            if len(fs) == 1 and free_border == 1 and (len(alive) - 1 - target) % 2:
+                continue  # keep the last free border vertex for the final odd step
             if side[a] and side[b] and len(fs) != 1:
                 continue
             if a in fixed and b in fixed:
@@ -275,7 +278,7 @@ def _reference_gh98(mesh: Mesh, target: int, line_weight: float = 1e-3):
     return sorted(tuple(np.round(P[list(F[fi])], 6).ravel()) for fi in alive)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 14, 21])
 def test_unsafe_mode_is_plain_greedy_gh98(seed):
     m = random_mesh(25, 8, seed)
     target = m.n_faces // 3

@@ -470,4 +470,15 @@ def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, am
         progressed = True
         _push_vertex_edges(heap, s, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag,
                            version, W, H, safe, cur_amin2, cur_min_angle, fallback, False, out)
+        # the ring edges (x, y) of faces (s, x, y): the merge changed their link condition (and, in safe
+        # mode, their one-ring geometry), so an edge dropped earlier as not allowed may be allowed now
+        for i in range(start[s], start[s] + count[s]):
+            f = refs[i]
+            for k in range(3):
+                if faces[f, k] == s:
+                    x, y = faces[f, (k + 1) % 3], faces[f, (k + 2) % 3]
+                    c, ns2 = _evaluate(x, y, P, faces, falive, valive, K, side, fixed, start, count, refs, mark,
+                                       tag, W, H, safe, cur_amin2, cur_min_angle, fallback, out)
+                    if c < np.inf:
+                        heapq.heappush(heap, (c, x, y, version[x], version[y]))
     return OK, ncoll, relaxed
