@@ -477,8 +477,8 @@ def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, am
             for k in range(3):
                 if faces[f, k] == s:
                     x, y = faces[f, (k + 1) % 3], faces[f, (k + 2) % 3]
-                    c, ns2 = _evaluate(x, y, P, faces, falive, valive, K, side, fixed, start, count, refs, mark,
-                                       tag, W, H, safe, cur_amin2, cur_min_angle, fallback, out)
+                    c, _ = _evaluate(x, y, P, faces, falive, valive, K, side, fixed, start, count, refs, mark,
+                                     tag, W, H, safe, cur_amin2, cur_min_angle, fallback, out)
                     if c < np.inf:
                         heapq.heappush(heap, (c, x, y, version[x], version[y]))
     return OK, ncoll, relaxed
