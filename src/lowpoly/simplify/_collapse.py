@@ -114,6 +114,37 @@ def _min_angle_ok(ax, ay, bx, by, cx, cy, min_angle):
 
 
 @njit(cache=True)
+def _passes(px, py, u, w, fu, nu, fw, nw, P, faces, amin2, min_angle):
+    """Whether moving u and w to (px, py) keeps every other face of their stars above the area / angle
+    thresholds (a face at or below zero area is inverted or degenerate)."""
+    for side_i in range(2):
+        n_ = nu if side_i == 0 else nw
+        for a in range(n_):
+            f = fu[a] if side_i == 0 else fw[a]
+            i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
+            hu = i0 == u or i1 == u or i2 == u
+            hw = i0 == w or i1 == w or i2 == w
+            if hu and hw:
+                continue  # dies with the collapse
+            if side_i == 1 and hu:
+                continue  # already seen from u's star
+            ax, ay = P[i0, 0], P[i0, 1]
+            bx, by = P[i1, 0], P[i1, 1]
+            cx, cy = P[i2, 0], P[i2, 1]
+            if i0 == u or i0 == w:
+                ax, ay = px, py
+            elif i1 == u or i1 == w:
+                bx, by = px, py
+            else:
+                cx, cy = px, py
+            if (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) <= amin2:
+                return False
+            if min_angle > 0.0 and not _min_angle_ok(ax, ay, bx, by, cx, cy, min_angle):
+                return False
+    return True
+
+
+@njit(cache=True)
 def _star_faces(v, start, count, refs, faces, falive, out):
     """Alive faces incident to v (written into out); returns how many."""
     n = 0
@@ -241,9 +272,15 @@ def _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs
                 ccost[ci] = c
             elif ci > 0:
                 ccost[ci] = _cost(Ks, z)
-            if not fallback:
-                break
-        ncand = 4 if fallback else 1
+            if ci == 0:
+                # the optimum is the cheapest placement: take it when it passes, skip the fallbacks
+                if ok and (not safe or _passes(z[0], z[1], u, w, fu, nu, fw, nw, P, faces, amin2, min_angle)):
+                    out[0], out[1] = z[0], z[1]
+                    return max(c, 0.0), nshared
+                ccost[0] = inf  # singular or fails a check
+                if not fallback:
+                    return inf, nshared
+        ncand = 4
     # take the cheapest candidate that passes the checks
     order = np.argsort(ccost[:ncand])
     for oi in range(ncand):
@@ -252,37 +289,7 @@ def _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs
         if c == inf:
             break
         px, py = cand[ci, 0], cand[ci, 1]
-        good = True
-        if safe:
-            for side_i in range(2):
-                n_ = nu if side_i == 0 else nw
-                for a in range(n_):
-                    f = fu[a] if side_i == 0 else fw[a]
-                    i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
-                    hu = i0 == u or i1 == u or i2 == u
-                    hw = i0 == w or i1 == w or i2 == w
-                    if hu and hw:
-                        continue  # dies with the collapse
-                    if side_i == 1 and hu:
-                        continue  # already seen from u's star
-                    ax, ay = P[i0, 0], P[i0, 1]
-                    bx, by = P[i1, 0], P[i1, 1]
-                    cx, cy = P[i2, 0], P[i2, 1]
-                    if i0 == u or i0 == w:
-                        ax, ay = px, py
-                    elif i1 == u or i1 == w:
-                        bx, by = px, py
-                    else:
-                        cx, cy = px, py
-                    if (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) <= amin2:
-                        good = False
-                        break
-                    if min_angle > 0.0 and not _min_angle_ok(ax, ay, bx, by, cx, cy, min_angle):
-                        good = False
-                        break
-                if not good:
-                    break
-        if good:
+        if not safe or _passes(px, py, u, w, fu, nu, fw, nw, P, faces, amin2, min_angle):
             out[0], out[1] = px, py
             return max(c, 0.0), nshared
     return inf, nshared
