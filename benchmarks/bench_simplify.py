@@ -57,6 +57,39 @@ def speed(images: dict[str, np.ndarray], sizes: tuple[int, ...], repeat: int) ->
     )
 
 
+def quality(images: dict[str, np.ndarray]) -> str:
+    """Triangle quality after 3000 → 512 faces, with and without the line quadrics (ALPS Fig. 7)."""
+    variants = {
+        "Delaunay 3000 faces (input)": None,
+        "simplify, line quadrics 1e-3 (default)": {},
+        "simplify, line quadrics 1e-2": {"line_weight": 1e-2},
+        "simplify, no line quadrics (plain QEM)": {"line_weight": 0.0},
+        "simplify, image data term": {"image": True},
+        "simplify, min_angle 15°": {"min_angle": 15.0},
+    }
+    rows = []
+    for label, kw in variants.items():
+        qs = []
+        for im in images.values():
+            fine = _fine_mesh(im, 3000)
+            if kw is None:
+                m = fine
+            else:
+                kw2 = dict(kw)
+                if kw2.pop("image", False):
+                    kw2["image"] = im
+                m = simplify(fine, 512, **kw2)
+            qs.append(mesh_quality(m))
+        rows.append([label, statistics.mean(q["fairness"] for q in qs), statistics.mean(q["sa10"] for q in qs),
+                     min(q["min_angle"] for q in qs), min(q["min_area"] for q in qs)])
+    return (
+        "### Triangle quality of the simplification (3000 → 512 faces)\n\n"
+        + table(["variant", "fairness", "SA<10° (%)", "smallest angle (°)", "smallest area (px²)"], rows)
+        + f"\n\nMeans over {len(images)} gallery images (smallest angle / area: the worst face of all); the "
+        "data term is the mean face colors. ALPS' own results: fairness 0.825, SA<10° 1.36 %.\n"
+    )
+
+
 def _gh98_row(pimg: np.ndarray, cell: float, **kw) -> dict:
     t = time.perf_counter()
     m = gh98_mesh(pimg, 512, cell=cell, **kw)
@@ -115,6 +148,7 @@ def run(quick: bool = False) -> str:
         configs["gh98 method (safe=True, color scale 1)"] = {"safe": True}
     out = ["## Simplification (lowpoly.simplify) and the gh98 baseline\n"]
     out.append(speed(images, (2000, 8000) if quick else (2000, 8000, 32000), 2 if quick else 5))
+    out.append(quality(images))
     out.append(gh98_table(images, 4.0 if quick else 2.0, configs))
     return "\n".join(out)
 

@@ -137,19 +137,29 @@ def test_impossible_targets_raise_clear_errors():
 
 
 def test_min_angle_and_min_area_thresholds():
-    m = random_mesh(400, 20, seed=4, w=128, h=128)
-    s = simplify(m, 150, min_angle=12.0, min_area=2.0)
+    # a grid has no angle under 45°, so no collapse may create one under the threshold; its faces have
+    # 0.5 px², so a collapse may create faces under min_area only down to that (never worse than before)
+    g = grid_mesh(24, 24, seed=3)
+    s = simplify(g, 200, min_angle=20.0, min_area=2.0)
     s.validate()
-    assert not s.meta["simplify"]["relaxed"]
-    # every face a collapse created meets the thresholds (faces never touched keep their old shape)
-    old = {tuple(np.round(t, 9).ravel()) for t in m.vertices[m.faces]}
-    created = np.array([tuple(np.round(t, 9).ravel()) not in old for t in s.vertices[s.faces]])
-    assert created.sum() > 50
-    assert np.all(np.degrees(s.angles.min(axis=1))[created] >= 12.0 - 1e-9)
-    assert np.all(s.areas[created] >= 2.0 - 1e-9)
-    # without the thresholds the same simplification creates worse faces
-    plain = simplify(m, 150)
-    assert np.degrees(plain.angles.min(axis=1)).min() < np.degrees(s.angles.min(axis=1)[created]).min()
+    assert s.n_faces == 200 and not s.meta["simplify"]["relaxed"]
+    assert np.degrees(s.angles.min()) >= 20.0 - 1e-9
+    assert s.areas.min() >= 0.5 - 1e-9
+    plain = simplify(g, 200)
+    assert np.degrees(plain.angles.min()) < 20.0  # the threshold did something
+    assert np.mean(s.areas < 2.0) < np.mean(plain.areas < 2.0)
+
+
+def test_min_angle_also_collapses_slivers_already_there():
+    # a Delaunay mesh has slivers; a collapse may not make the worst angle of its one-ring worse, so the
+    # threshold removes them instead of freezing them in place
+    m = random_mesh(600, 30, seed=4, w=128, h=128)
+    s = simplify(m, 200, min_angle=15.0)
+    s.validate()
+    before = np.degrees(m.angles.min(axis=1))
+    after = np.degrees(s.angles.min(axis=1))
+    assert (after < 10).mean() < (before < 10).mean()
+    assert after.min() >= before.min()
 
 
 # -- the quadrics ------------------------------------------------------------------------------------------

@@ -99,7 +99,8 @@ def _cost(K, z):
 
 
 @njit(cache=True)
-def _min_angle_ok(ax, ay, bx, by, cx, cy, min_angle):
+def _tri_min_angle(ax, ay, bx, by, cx, cy):
+    m = np.pi
     for k in range(3):
         if k == 0:
             px, py, qx, qy, rx, ry = ax, ay, bx, by, cx, cy
@@ -108,15 +109,30 @@ def _min_angle_ok(ax, ay, bx, by, cx, cy, min_angle):
         else:
             px, py, qx, qy, rx, ry = cx, cy, ax, ay, bx, by
         ux, uy, wx, wy = qx - px, qy - py, rx - px, ry - py
-        if np.arctan2(abs(ux * wy - uy * wx), ux * wx + uy * wy) < min_angle:
-            return False
-    return True
+        m = min(m, np.arctan2(abs(ux * wy - uy * wx), ux * wx + uy * wy))
+    return m
 
 
 @njit(cache=True)
 def _passes(px, py, u, w, fu, nu, fw, nw, P, faces, amin2, min_angle):
-    """Whether moving u and w to (px, py) keeps every other face of their stars above the area / angle
-    thresholds (a face at or below zero area is inverted or degenerate)."""
+    """Whether moving u and w to (px, py) keeps every other face of their stars above the area and angle
+    thresholds — or at least no worse than the worst face the collapse replaces, so slivers and tiny faces
+    already in the mesh can still be collapsed away. Inverted or zero-area faces never pass (the input's
+    faces are all positive, so the floor is too)."""
+    ang = min_angle
+    for side_i in range(2):
+        n_ = nu if side_i == 0 else nw
+        for a in range(n_):
+            f = fu[a] if side_i == 0 else fw[a]
+            i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
+            ax, ay = P[i0, 0], P[i0, 1]
+            bx, by = P[i1, 0], P[i1, 1]
+            cx, cy = P[i2, 0], P[i2, 1]
+            area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            if area2 > 0.0:
+                amin2 = min(amin2, area2)
+            if min_angle > 0.0:
+                ang = min(ang, _tri_min_angle(ax, ay, bx, by, cx, cy))
     for side_i in range(2):
         n_ = nu if side_i == 0 else nw
         for a in range(n_):
@@ -137,9 +153,10 @@ def _passes(px, py, u, w, fu, nu, fw, nw, P, faces, amin2, min_angle):
                 bx, by = px, py
             else:
                 cx, cy = px, py
-            if (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) <= amin2:
+            area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            if area2 <= 0.0 or area2 < amin2:
                 return False
-            if min_angle > 0.0 and not _min_angle_ok(ax, ay, bx, by, cx, cy, min_angle):
+            if ang > 0.0 and _tri_min_angle(ax, ay, bx, by, cx, cy) < ang:
                 return False
     return True
 

@@ -129,7 +129,9 @@ def simplify(
         with no geometric check (the baseline; the result may fold over).
     min_area, min_angle : float, optional
         Also reject collapses creating a face under `min_area` px² or with an angle under `min_angle`
-        degrees (safe mode). When no collapse passes them they are dropped for the rest of the run and
+        degrees (safe mode) — unless it is still no worse than the worst face of the one-ring it replaces,
+        so slivers and tiny faces already in the mesh can be collapsed away rather than frozen. When no
+        collapse passes, the thresholds are dropped for the rest of the run and
         ``meta["simplify"]["relaxed"]`` is True.
     fallback : bool
         True: when the quadric's optimum is singular or fails a check, place at the cheapest of the two
