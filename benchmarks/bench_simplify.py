@@ -80,8 +80,9 @@ def quality(images: dict[str, np.ndarray]) -> str:
                     kw2["image"] = im
                 m = simplify(fine, 512, **kw2)
             qs.append(mesh_quality(m))
-        rows.append([label, statistics.mean(q["fairness"] for q in qs), statistics.mean(q["sa10"] for q in qs),
-                     min(q["min_angle"] for q in qs), min(q["min_area"] for q in qs)])
+        rows.append([label, statistics.mean(q["fairness"] for q in qs),
+                     statistics.mean(q["sa10"] for q in qs), min(q["min_angle"] for q in qs),
+                     min(q["min_area"] for q in qs)])
     return (
         "### Triangle quality of the simplification (3000 → 512 faces)\n\n"
         + table(["variant", "fairness", "SA<10° (%)", "smallest angle (°)", "smallest area (px²)"], rows)
@@ -130,9 +131,10 @@ def gh98_table(images: dict[str, np.ndarray], cell: float, configs: dict[str, di
         + table(["image", "fairness", "SA<10° (%)", "overlapping faces", "faces", "time (s)"], per_image)
         + f"\n\nGrid of {cell:g}-px cells over each 512² gallery input (palette-mapped as in the paper); "
         "'overlapping faces' counts faces whose interior overlaps another (`lowpoly.metrics.overlaps`). "
-        "Plain GH98 with colors in [0, 1] against pixel positions lands near the paper's qslim figures; "
-        "weighting color 255× more (8-bit levels) gives much fairer meshes, and the safe variant never "
-        "overlaps.\n"
+        f"The first row is the paper-table reproduction (fairness {summary[0][1]:.3f} vs 0.583, SA<10° "
+        f"{summary[0][2]:.1f} % vs 22.1 %, {summary[0][3]:.0f} vs 22 overlapping faces per mesh); the color "
+        "scale matters most, and the safe variant never overlaps. docs/simplify.md explains the "
+        "differences from libigl's qslim.\n"
     )
 
 
