@@ -3,7 +3,7 @@
 Importing this package registers every built-in method in `METHODS` (each module registers itself).
 """
 
-from . import artistic, delaunay, thinning  # noqa: F401
+from . import artistic, delaunay, gh98, thinning  # noqa: F401
 from .registry import METHODS, Method, Option, get_method, register
 
 __all__ = ["METHODS", "Method", "Option", "get_method", "register"]
