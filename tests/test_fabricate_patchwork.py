@@ -21,14 +21,17 @@ def test_pieces_are_patches_grown_by_exactly_the_seam(seed, seam, smooth):
     m = random_mesh(seed, smooth=smooth)
     limit = 2.0
     p = patchwork.plan(m, 500, seam_mm=seam, mitre_limit=limit)
+    # GEOS builds mitred offsets in floating point: ~1e-4 mm off on a 500 mm design, so compare to
+    # 1e-6 of the design width (0.5 µm), far below anything a cutter or a pair of scissors can see
+    tol = 1e-6 * 500
     assert len(p.cut_pieces) == len(p.patches)
     for patch, cut in zip(p.patches, p.cut_pieces, strict=True):
         poly = patch.polygon
         # (1) no cut line comes closer to the patch than the allowance ...
         boundary = shapely.get_coordinates(cut.boundary)
-        assert shapely.distance(shapely.points(boundary), poly).min() >= seam - 1e-7
+        assert shapely.distance(shapely.points(boundary), poly).min() >= seam - tol
         # (2) ... and every point within the allowance is in the piece (the piece holds the round offset) ...
-        assert cut.buffer(1e-7).contains(poly.buffer(seam, quad_segs=8))
+        assert cut.buffer(tol).contains(poly.buffer(seam, quad_segs=8))
         # (3) ... and it holds nothing beyond the untrimmed mitred offset:
         # round offset ⊆ piece ⊆ mitred offset
         full = poly.buffer(seam, join_style="mitre", mitre_limit=1e4)
