@@ -123,3 +123,17 @@ def test_nearest_soft_and_blend():
     np.testing.assert_allclose(p.blend(c, 1e-6), p.colors[[0, 1, 2]], atol=1e-6)
     img = p.map_image(c.reshape(1, 3, 3), "hard")
     np.testing.assert_allclose(img.reshape(3, 3), p.colors[[0, 1, 2]])
+
+
+def test_matched_palette_spans_the_palette_lightness():
+    """A dark-and-mid image mapped to a light-and-dark palette: plain nearest sends everything to the dark
+    color; the lightness-matched palette gives the image's brightest part the palette's light color."""
+    pal = Palette([[0.05, 0.05, 0.2], [1.0, 1.0, 1.0]])
+    img = np.concatenate([np.full((10, 10, 3), 0.05), np.full((10, 10, 3), 0.35)]).astype(np.float32)
+    assert set(pal.nearest(img.reshape(-1, 3)).tolist()) == {0}
+    m = pal.matched(img)
+    assert m == pal and m.source_range is not None  # same colors
+    assert m.nearest(img[:10].reshape(-1, 3)).tolist() == [0] * 100
+    assert m.nearest(img[10:].reshape(-1, 3)).tolist() == [1] * 100
+    # a flat image (no lightness range) is left as plain nearest
+    assert pal.matched(np.full((4, 4, 3), 0.3)).source_range is None

@@ -49,8 +49,12 @@ def grid_mesh(n: int, m: int, seed: int = 0) -> Mesh:
 
 
 @settings(max_examples=40, deadline=None)
-@given(n_inner=st.integers(5, 120), n_border=st.integers(0, 24), seed=st.integers(0, 10_000),
-       frac=st.floats(0.0, 1.0))
+@given(
+    n_inner=st.integers(5, 120),
+    n_border=st.integers(0, 24),
+    seed=st.integers(0, 10_000),
+    frac=st.floats(0.0, 1.0),
+)
 def test_hits_exact_count_and_stays_valid(n_inner, n_border, seed, frac):
     m = random_mesh(n_inner, n_border, seed)
     m.validate()

@@ -141,6 +141,13 @@ def _add_stylize(sub) -> None:
         help="work with the longer side at most PX pixels; output keeps the input's size (default 512)",
     )
     p.add_argument(
+        "--no-palette-match",
+        dest="palette_match",
+        action="store_false",
+        help="match colors to the palette by plain nearest Oklab color, without first stretching the "
+        "image's lightness range onto the palette's",
+    )
+    p.add_argument(
         "--no-seams-fix",
         dest="seams",
         action="store_false",
@@ -193,6 +200,7 @@ def _cmd_stylize(args) -> int:
         seed=args.seed,
         size=args.size,
         stat=args.stat,
+        palette_match=args.palette_match,
         progress=progress,
         **options,
     )

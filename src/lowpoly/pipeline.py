@@ -19,7 +19,7 @@ import numpy as np
 from . import __version__
 from ._check import check_faces, check_seed
 from .color.faces import MODES
-from .color.palette import Palette, parse_palette
+from .color.palette import parse_palette
 from .errors import InputError, MeshError
 from .image import load_image, resize, working_size
 from .mesh import Mesh
@@ -38,6 +38,7 @@ def stylize(
     size: int | None = DEFAULT_SIZE,
     stat: str | None = None,
     progress: bool = False,
+    palette_match: bool = True,
     **options,
 ) -> Mesh:
     """Turn an image into a low-poly Mesh.
@@ -61,6 +62,10 @@ def stylize(
         original image's pixel coordinates.
     stat : 'mean' | 'band'
         How a face's color is read from its pixels (default: the method's own).
+    palette_match : bool
+        Map the image's lightness range onto the palette's before matching colors (`Palette.matched`), so
+        a palette unrelated to the image's hues still shows its light and dark areas; False: plain nearest
+        Oklab color.
     **options
         Method-specific parameters (see `lowpoly stylize --help`).
     """
@@ -76,7 +81,9 @@ def stylize(
         raise InputError(f"method {method!r} needs a face count (--faces F)")
     if faces is not None:
         faces = check_faces(faces, wk, hk)
-    pal = parse_palette(palette, work, seed) if not isinstance(palette, Palette) else palette
+    pal = parse_palette(palette, work, seed)
+    if pal is not None and palette_match:
+        pal = pal.matched(work)
     if colors is None:
         colors = "argmax" if pal is not None else "mean"
     if colors not in MODES:

@@ -45,9 +45,14 @@ def to_hex(rgb) -> str:
 
 
 class Palette:
-    """An ordered list of P sRGB colors with a name."""
+    """An ordered list of P sRGB colors with a name.
 
-    def __init__(self, colors, name: str = "custom"):
+    `source_range` (set by `matched`) is the lightness range of the image being mapped: colors are then
+    compared with their Oklab lightness stretched from that range onto the palette's own lightness range,
+    so the image's darkest and brightest areas take the palette's darkest and brightest colors even when
+    the palette's hues have nothing to do with the image's. The colors themselves never change."""
+
+    def __init__(self, colors, name: str = "custom", source_range: tuple[float, float] | None = None):
         colors = np.asarray(colors, dtype=np.float64).reshape(-1, 3)
         if len(colors) == 0:
             raise InputError(
@@ -58,6 +63,7 @@ class Palette:
         self.colors = colors
         self.colors.setflags(write=False)
         self.name = name
+        self.source_range = source_range
 
     def __len__(self) -> int:
         return len(self.colors)
@@ -79,9 +85,25 @@ class Palette:
     def oklab(self) -> np.ndarray:
         return srgb_to_oklab(self.colors)
 
+    def matched(self, image: np.ndarray, sample: int = 20000) -> Palette:
+        """The same colors, mapping `image`'s 2nd–98th percentile lightness onto the palette's range."""
+        flat = np.asarray(image, dtype=np.float64).reshape(-1, 3)
+        step = max(1, len(flat) // sample)
+        lo, hi = np.percentile(srgb_to_oklab(flat[::step])[:, 0], [2, 98])
+        pl = self.oklab[:, 0]
+        if hi - lo < 1e-3 or pl.max() - pl.min() < 1e-3:
+            return Palette(self.colors, self.name)  # nothing to stretch
+        return Palette(self.colors, self.name, (float(lo), float(hi)))
+
     def distances(self, colors: np.ndarray) -> np.ndarray:
-        """Squared Oklab distances (..., P) from sRGB colors (..., 3) to each palette color."""
+        """Squared Oklab distances (..., P) from sRGB colors (..., 3) to each palette color (lightness
+        stretched first when the palette is `matched` to an image)."""
         lab = srgb_to_oklab(np.asarray(colors, dtype=np.float64))
+        if self.source_range is not None:
+            lo, hi = self.source_range
+            pl = self.oklab[:, 0]
+            t = np.clip((lab[..., 0] - lo) / (hi - lo), 0.0, 1.0)
+            lab = np.concatenate([(pl.min() + t * (pl.max() - pl.min()))[..., None], lab[..., 1:]], axis=-1)
         return ((lab[..., None, :] - self.oklab) ** 2).sum(axis=-1)
 
     def nearest(self, colors: np.ndarray) -> np.ndarray:

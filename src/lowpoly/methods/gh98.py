@@ -73,8 +73,9 @@ def gh98_mesh(
     grid = grid_mesh(w, h, cell)
     if faces > grid.n_faces:
         raise InputError(f"{faces} faces is more than the {grid.n_faces}-face grid; use a smaller --cell")
-    out = simplify(grid, faces, image=img * float(color_scale), line_weight=line_weight, safe=safe,
-                   fallback=fallback)
+    out = simplify(
+        grid, faces, image=img * float(color_scale), line_weight=line_weight, safe=safe, fallback=fallback
+    )
     return out.replace(colors=face_colors(out, img, "mean"))
 
 
@@ -84,11 +85,26 @@ def gh98_mesh(
     "checks on so the result is valid)",
     options=(
         Option("--cell", "cell", float, 1.0, "grid cell size in px of the initial mesh (larger = faster)"),
-        Option("--color-scale", "color_scale", float, COLOR_SCALE,
-               "weight of color against position in the quadrics (color range = this many px)"),
+        Option(
+            "--color-scale",
+            "color_scale",
+            float,
+            COLOR_SCALE,
+            "weight of color against position in the quadrics (color range = this many px)",
+        ),
     ),
 )
-def run(image, faces, *, palette=None, colors="argmax", rng, progress=False, stat="mean", cell=1.0,
-        color_scale=COLOR_SCALE):
+def run(
+    image,
+    faces,
+    *,
+    palette=None,
+    colors="argmax",
+    rng,
+    progress=False,
+    stat="mean",
+    cell=1.0,
+    color_scale=COLOR_SCALE,
+):
     mesh = gh98_mesh(image, faces, safe=True, cell=cell, color_scale=color_scale)
     return color_mesh(mesh, image, stat, palette, colors)

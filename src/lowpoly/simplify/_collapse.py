@@ -174,8 +174,29 @@ def _star_faces(v, start, count, refs, faces, falive, out):
 
 
 @njit(cache=True)
-def _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag, W, H, safe,
-              amin2, min_angle, fallback, out):
+def _evaluate(
+    u,
+    w,
+    P,
+    faces,
+    falive,
+    valive,
+    K,
+    side,
+    fixed,
+    start,
+    count,
+    refs,
+    mark,
+    tag,
+    W,
+    H,
+    safe,
+    amin2,
+    min_angle,
+    fallback,
+    out,
+):
     """Cost and placement of collapsing edge (u, w).
 
     Returns (cost, n_shared_faces) with the placement in out[0:2]; cost is +inf when the collapse is not
@@ -336,8 +357,31 @@ def _compact(start, count, refs, faces, falive, valive):
 
 
 @njit(cache=True)
-def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag,
-                       version, W, H, safe, amin2, min_angle, fallback, only_upper, out):
+def _push_vertex_edges(
+    heap,
+    v,
+    P,
+    faces,
+    falive,
+    valive,
+    K,
+    side,
+    fixed,
+    start,
+    count,
+    refs,
+    mark,
+    tag,
+    version,
+    W,
+    H,
+    safe,
+    amin2,
+    min_angle,
+    fallback,
+    only_upper,
+    out,
+):
     """Evaluate and push every edge (v, n) around v (only n > v when `only_upper`)."""
     nbr = np.empty(3 * count[v], np.int64)
     nn = 0
@@ -360,8 +404,29 @@ def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start,
         x = nbr[a]
         if only_upper and x < v:
             continue
-        c, ns = _evaluate(v, x, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag, W, H,
-                          safe, amin2, min_angle, fallback, out)
+        c, ns = _evaluate(
+            v,
+            x,
+            P,
+            faces,
+            falive,
+            valive,
+            K,
+            side,
+            fixed,
+            start,
+            count,
+            refs,
+            mark,
+            tag,
+            W,
+            H,
+            safe,
+            amin2,
+            min_angle,
+            fallback,
+            out,
+        )
         if c < np.inf:
             heapq.heappush(heap, (c, v, x, version[v], version[x]))
             pushed += 1
@@ -369,8 +434,9 @@ def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start,
 
 
 @njit(cache=True)
-def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, amin2, min_angle, eps2,
-                fallback):
+def collapse_to(
+    P, faces, K, side, fixed, valive, falive, target, W, H, safe, amin2, min_angle, eps2, fallback
+):
     """Collapse edges of the mesh (P, faces) in order of quadric cost until exactly `target` faces remain.
 
     `amin2` is twice the smallest face area a collapse may create, `min_angle` the smallest angle (radians,
@@ -420,9 +486,31 @@ def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, am
             heap.pop()
             for v in range(V):
                 if valive[v]:
-                    _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start, count,
-                                       refs, mark, tag, version, W, H, safe, cur_amin2, cur_min_angle,
-                                       fallback, True, out)
+                    _push_vertex_edges(
+                        heap,
+                        v,
+                        P,
+                        faces,
+                        falive,
+                        valive,
+                        K,
+                        side,
+                        fixed,
+                        start,
+                        count,
+                        refs,
+                        mark,
+                        tag,
+                        version,
+                        W,
+                        H,
+                        safe,
+                        cur_amin2,
+                        cur_min_angle,
+                        fallback,
+                        True,
+                        out,
+                    )
             need_rebuild = False
             progressed = False
         if len(heap) == 0:
@@ -431,8 +519,29 @@ def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, am
         c0, u, w, vu, vw = heapq.heappop(heap)
         if not (valive[u] and valive[w]) or version[u] != vu or version[w] != vw:
             continue  # stale: an end changed since this entry was pushed
-        c, ns = _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag, W, H,
-                          safe, cur_amin2, cur_min_angle, fallback, out)
+        c, ns = _evaluate(
+            u,
+            w,
+            P,
+            faces,
+            falive,
+            valive,
+            K,
+            side,
+            fixed,
+            start,
+            count,
+            refs,
+            mark,
+            tag,
+            W,
+            H,
+            safe,
+            cur_amin2,
+            cur_min_angle,
+            fallback,
+            out,
+        )
         if c == np.inf:
             continue  # no longer allowed (a neighbour moved); it comes back when an end changes
         if c > c0 * (1.0 + 1e-9) + 1e-300:
@@ -492,8 +601,31 @@ def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, am
         version[s] += 1
         ncoll += 1
         progressed = True
-        _push_vertex_edges(heap, s, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag,
-                           version, W, H, safe, cur_amin2, cur_min_angle, fallback, False, out)
+        _push_vertex_edges(
+            heap,
+            s,
+            P,
+            faces,
+            falive,
+            valive,
+            K,
+            side,
+            fixed,
+            start,
+            count,
+            refs,
+            mark,
+            tag,
+            version,
+            W,
+            H,
+            safe,
+            cur_amin2,
+            cur_min_angle,
+            fallback,
+            False,
+            out,
+        )
         # the ring edges (x, y) of faces (s, x, y): the merge changed their link condition (and, in safe
         # mode, their one-ring geometry), so an edge dropped earlier as not allowed may be allowed now
         for i in range(start[s], start[s] + count[s]):
@@ -501,8 +633,29 @@ def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, am
             for k in range(3):
                 if faces[f, k] == s:
                     x, y = faces[f, (k + 1) % 3], faces[f, (k + 2) % 3]
-                    c, _ = _evaluate(x, y, P, faces, falive, valive, K, side, fixed, start, count, refs, mark,
-                                     tag, W, H, safe, cur_amin2, cur_min_angle, fallback, out)
+                    c, _ = _evaluate(
+                        x,
+                        y,
+                        P,
+                        faces,
+                        falive,
+                        valive,
+                        K,
+                        side,
+                        fixed,
+                        start,
+                        count,
+                        refs,
+                        mark,
+                        tag,
+                        W,
+                        H,
+                        safe,
+                        cur_amin2,
+                        cur_min_angle,
+                        fallback,
+                        out,
+                    )
                     if c < np.inf:
                         heapq.heappush(heap, (c, x, y, version[x], version[y]))
     return OK, ncoll, relaxed

@@ -228,8 +228,13 @@ def simplify(
     if split:
         verts, new_faces, fidx, vidx = _split_longest_border_edge(verts, new_faces, fidx, vidx)
     meta = dict(mesh.meta)
-    meta["simplify"] = {"from_faces": mesh.n_faces, "collapses": int(ncoll), "safe": bool(safe),
-                        "relaxed": bool(relaxed), "split": bool(split)}
+    meta["simplify"] = {
+        "from_faces": mesh.n_faces,
+        "collapses": int(ncoll),
+        "safe": bool(safe),
+        "relaxed": bool(relaxed),
+        "split": bool(split),
+    }
     out = Mesh(
         verts,
         new_faces,
