@@ -103,3 +103,75 @@ def fidelity(mesh, image: np.ndarray) -> dict:
     h, w = image.shape[:2]
     out = render(mesh, w, h)
     return {"psnr": psnr(out, image), "ssim": ssim(out, image), "delta_e": delta_e_oklab(out, image)}
+
+
+# -- one call for everything, and other tools' results ----------------------------------------------------
+def evaluate(mesh, image: np.ndarray | None = None) -> dict:
+    """Every metric of a mesh in one dict: `mesh_quality`, overlapping faces, validity and, with an image,
+    `fidelity` (the mesh rendered by our rasterizer at the image's size).
+
+    This is the one measuring function of `lowpoly compare` and the benchmarks, so our methods, ALPS'
+    published SVGs and peers' SVGs are all measured by the same code.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from lowpoly.mesh import Mesh
+    >>> m = Mesh([[0, 0], [4, 0], [4, 4], [0, 4]], [[0, 1, 2], [0, 2, 3]], 4, 4)
+    >>> r = evaluate(m, np.full((4, 4, 3), 0.5))
+    >>> r["overlaps"], r["valid"], r["psnr"]
+    (0, True, inf)
+    """
+    out = mesh_quality(mesh)
+    out["overlaps"] = overlaps(mesh.vertices, mesh.faces)
+    out["valid"] = mesh.is_valid()
+    if image is not None:
+        if out["valid"]:
+            out.update(fidelity(mesh, image))
+        else:  # folded meshes render ambiguously with our rasterizer; read the SVG semantics instead
+            from .export.svg import to_svg
+
+            out.update(fidelity_of_render(render_svg(to_svg(mesh, seams=False), *image.shape[1::-1]), image))
+    return out
+
+
+def fidelity_of_render(render: np.ndarray, image: np.ndarray) -> dict:
+    """PSNR, SSIM and Oklab ΔE of an already rendered image against the reference."""
+    return {"psnr": psnr(render, image), "ssim": ssim(render, image), "delta_e": delta_e_oklab(render, image)}
+
+
+def render_svg(svg: str, width: int, height: int, background: str = "#ffffff") -> np.ndarray:
+    """Render SVG text with resvg (the SVG's own semantics: painter's order, opacity) to an sRGB float image.
+
+    For results that are not tilings (primitive's translucent shapes, folded meshes)."""
+    import io
+
+    import resvg_py
+    from PIL import Image
+
+    png = resvg_py.svg_to_bytes(svg_string=svg, width=int(width), height=int(height), background=background)
+    img = Image.open(io.BytesIO(bytes(png))).convert("RGB")
+    if img.size != (width, height):
+        img = img.resize((width, height), Image.BILINEAR)
+    return np.asarray(img, dtype=np.float32) / 255.0
+
+
+def snap_to_border(mesh, tol: float = 0.25):
+    """The mesh with vertices within `tol` px of a side of the domain moved exactly onto it.
+
+    Published SVGs store rounded coordinates (ALPS: 3 decimals in a 384-unit viewBox drawn at 512 px), so
+    their border vertices sit a few hundredths of a pixel off the border."""
+    v = np.array(mesh.vertices)
+    for k, size in ((0, mesh.width), (1, mesh.height)):
+        v[np.abs(v[:, k]) < tol, k] = 0.0
+        v[np.abs(v[:, k] - size) < tol, k] = size
+    return mesh.replace(vertices=v)
+
+
+def load_result(path, weld_tol: float = 1e-2, snap: float = 0.25):
+    """Another tool's SVG of triangles as a Mesh: welded within `weld_tol` px (rounded coordinates of a
+    shared corner differ in the last digit), border vertices snapped within `snap` px. Not validated: the
+    caller measures what it got (`evaluate` reports ``valid``)."""
+    from .export.svg import load
+
+    return snap_to_border(load(path, weld_tol=weld_tol), snap)
