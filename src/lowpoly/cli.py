@@ -203,7 +203,68 @@ def _cmd_info(args) -> int:
     return 0
 
 
-COMMANDS = [_add_stylize, _add_palettes, _add_info]
+EPILOG_COMPARE = """\
+examples:
+  lowpoly compare example:astronaut --methods delaunay,lawonn -o sheet.png
+  lowpoly compare photo.jpg --methods delaunay,thinning,artistic,alps,gh98,lawonn --faces 512 --palette borkfest -o sheet.png
+  LOWPOLY_CLIP_MODEL=models/clip-vit-l14 lowpoly compare photo.jpg --methods delaunay,lawonn -o sheet.png
+"""
+
+
+def _add_compare(sub) -> None:
+    p = sub.add_parser("compare", help="run several methods on one image: a contact sheet with their metrics",
+                       description="Run several methods on one image and write a contact sheet (input + each "
+                       "result with faces, fairness, SA<10, overlaps, PSNR, SSIM, Oklab dE, time under it).",
+                       epilog=EPILOG_COMPARE, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("input", help="image file or example:NAME")
+    p.add_argument("--methods", default="delaunay,lawonn", help="comma-separated registered methods "
+                   "(default: delaunay,lawonn)")
+    p.add_argument("-o", "--output", required=True, metavar="SHEET", help="contact sheet (.png .jpg .pdf .svg)")
+    p.add_argument("--faces", type=_positive_int, default=512, metavar="F", help="exact triangle count (default 512)")
+    p.add_argument("--palette", default=None, metavar="P", help="palette as in `lowpoly stylize` (default: none)")
+    p.add_argument("--colors", choices=("argmax", "softmax", "mean"), default=None, help="color mode")
+    p.add_argument("--seed", type=_positive_int, default=0, help="random seed (default 0)")
+    p.add_argument("--size", type=_positive_int, default=512, metavar="PX", help="working size (default 512)")
+    p.add_argument("--clip-model", default=None, metavar="DIR",
+                   help="local CLIP folder for CLIPScore (or env LOWPOLY_CLIP_MODEL); never downloaded")
+    p.add_argument("--aesthetic-model", default=None, metavar="PTH",
+                   help="local LAION aesthetic predictor .pth (or env LOWPOLY_AESTHETIC_MODEL)")
+    p.add_argument("--prompt", default=None, help="text for a text-image CLIPScore (needs --clip-model)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    p.set_defaults(func=_cmd_compare)
+
+
+def _cmd_compare(args) -> int:
+    from pathlib import Path
+
+    from .compare import SHEET_FORMATS, check_methods, compare, contact_sheet
+    from .export import check_writable
+    from .image import load_image
+    from .semantic import Scorer
+
+    if Path(args.output).suffix.lower() not in SHEET_FORMATS:
+        raise InputError(f"contact sheet {args.output!r}: use one of {', '.join(SHEET_FORMATS)}")
+    check_writable(args.output)
+    names = check_methods(args.methods.split(","))
+    img = load_image(args.input)
+    scorer, skipped = Scorer.from_paths(args.clip_model, args.aesthetic_model)
+    if not args.quiet:
+        for line in skipped:
+            print(line, file=sys.stderr)
+    rows = compare(img, names, faces=args.faces, palette=args.palette, colors=args.colors, seed=args.seed,
+                   size=args.size, scorer=scorer, prompt=args.prompt)
+    title = f"{Path(str(args.input)).name} · F = {args.faces}" + (f" · palette {args.palette}" if args.palette else "")
+    contact_sheet(img, rows, args.output, title=title)
+    if not args.quiet:
+        for r in rows:
+            print(f"{r['method']:<10} {r['seconds']:7.2f} s  fairness {r['fairness']:.3f}  SA<10 {r['sa10']:5.1f} %  "
+                  f"overlaps {r['overlaps']}  PSNR {r['psnr']:.2f}  SSIM {r['ssim']:.3f}  dE {r['delta_e']:.2f}",
+                  file=sys.stderr)
+        print(f"-> {args.output}", file=sys.stderr)
+    return 0
+
+
+COMMANDS = [_add_stylize, _add_palettes, _add_info, _add_compare]
 
 
 def build_parser() -> argparse.ArgumentParser:

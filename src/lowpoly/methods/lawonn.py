@@ -13,7 +13,9 @@ The mesh starts as a saliency-weighted Delaunay triangulation (as in the paper, 
 3. a Laplacian (umbrella) term pulls every vertex towards the mean of its neighbours — the paper's
    regularizer against needle triangles; border vertices slide along their side, corners stay;
 4. every `split_every` iterations the faces whose error ∫_f |I − c_f|² exceeds the tolerance are split at
-   their centroid (highest error first), then edges failing the Delaunay test are flipped.
+   their centroid (highest error first), then interior edges are flipped where a flip lowers the error of
+   the two faces (``flips="energy"``, the paper's criterion: connectivity follows image edges, which makes
+   the slivers of ALPS' Table 2) or, with ``flips="delaunay"``, where they fail the Delaunay test (fairer).
 
 Each centroid split adds exactly two faces and the start has the target's parity, so the face count is
 matched exactly: after the last round the remaining budget goes to the highest-error faces, which amounts to
@@ -45,6 +47,7 @@ from numba import njit
 
 from .. import geometry
 from ..color.faces import color_mesh
+from ..errors import InputError
 from ..mesh import Mesh
 from ..render.raster import face_ids
 from ..triangulate import orient
@@ -87,17 +90,13 @@ def face_stats(vertices: np.ndarray, faces: np.ndarray, image: np.ndarray) -> tu
 
 
 def _bilinear(image: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Image colors at points `p` (N×2, pixel coordinates, pixel centres at +0.5), bilinear, clamped."""
-    h, w = image.shape[:2]
-    x = np.clip(p[:, 0] - 0.5, 0, w - 1)
-    y = np.clip(p[:, 1] - 0.5, 0, h - 1)
-    x0 = np.minimum(x.astype(np.int64), w - 2 if w > 1 else 0)
-    y0 = np.minimum(y.astype(np.int64), h - 2 if h > 1 else 0)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
-    top = image[y0, x0] * (1 - fx) + image[y0, x1] * fx
-    bot = image[y1, x0] * (1 - fx) + image[y1, x1] * fx
-    return top * (1 - fy) + bot * fy
+    """Image colors at points `p` (N×2, pixel coordinates, pixel centres at +0.5), bilinear, edges clamped."""
+    import cv2
+
+    m = (np.asarray(p, dtype=np.float32) - 0.5).reshape(-1, 1, 2)
+    out = cv2.remap(np.ascontiguousarray(image, dtype=np.float32), m[..., 0], m[..., 1], cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REPLICATE)
+    return out.reshape(-1, 3).astype(np.float64)
 
 
 def energy_gradient(
@@ -123,7 +122,7 @@ def energy_gradient(
     start = np.repeat(np.cumsum(k) - k, k)
     t = (np.arange(k.sum()) - start + 0.5) / k[eid]
     p = v[eid] + t[:, None] * d[eid]
-    col = _bilinear(np.asarray(image, dtype=np.float64), p)
+    col = _bilinear(image, p)
     g = ((col - colors[sides[eid, 0]]) ** 2).sum(axis=1) - ((col - colors[sides[eid, 1]]) ** 2).sum(axis=1)
     ds = (length / k)[eid]
     wv = g * (1 - t) * ds
@@ -162,42 +161,81 @@ def split_faces(vertices: np.ndarray, faces: np.ndarray, which: np.ndarray) -> t
     return np.concatenate([vertices, c]), np.concatenate([faces[keep], new])
 
 
+def _flip_candidates(vertices: np.ndarray, faces: np.ndarray):
+    """Interior edges whose quadrilateral is strictly convex: (edge, face A, face B, opposite in A, in B,
+    Delaunay excess = sum of the two opposite angles − π)."""
+    edges, sides = geometry.edge_faces(faces)
+    inner = np.flatnonzero(sides[:, 1] >= 0)
+    e, fa, fb = edges[inner], sides[inner, 0], sides[inner, 1]
+    oa = faces[fa].sum(axis=1) - e.sum(axis=1)
+    ob = faces[fb].sum(axis=1) - e.sum(axis=1)
+
+    def angle(o, p, q):
+        u, w = vertices[p] - vertices[o], vertices[q] - vertices[o]
+        return np.arctan2(np.abs(u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]), (u * w).sum(axis=1))
+
+    excess = angle(oa, e[:, 0], e[:, 1]) + angle(ob, e[:, 0], e[:, 1]) - np.pi
+    # the flipped faces (oa, ob, e0) and (ob, oa, e1) must have opposite, non-zero orientations
+    t1 = geometry.signed_areas(vertices, np.stack([oa, ob, e[:, 0]], 1))
+    t2 = geometry.signed_areas(vertices, np.stack([oa, ob, e[:, 1]], 1))
+    convex = (t1 * t2 < 0) & (np.minimum(np.abs(t1), np.abs(t2)) > 1e-9)
+    k = np.flatnonzero(convex)
+    return e[k], fa[k], fb[k], oa[k], ob[k], excess[k]
+
+
+def _independent(order: np.ndarray, fa: np.ndarray, fb: np.ndarray, n_faces: int) -> np.ndarray:
+    """A greedy subset of `order` in which no face belongs to two edges."""
+    used = np.zeros(n_faces, bool)
+    chosen = []
+    for i in order:
+        if not used[fa[i]] and not used[fb[i]]:
+            used[fa[i]] = used[fb[i]] = True
+            chosen.append(i)
+    return np.array(chosen, dtype=np.int64)
+
+
+def _flipped(vertices, faces, e, fa, fb, oa, ob):
+    out = np.array(faces, copy=True)
+    out[fa] = np.stack([oa, ob, e[:, 0]], 1)
+    out[fb] = np.stack([ob, oa, e[:, 1]], 1)
+    return orient(vertices, out)
+
+
 def delaunay_flips(vertices: np.ndarray, faces: np.ndarray, passes: int = 8) -> np.ndarray:
     """Flip interior edges whose two opposite angles sum to more than π (Lawson's flips), only where the
     quadrilateral is strictly convex, so a valid mesh stays valid. Returns the new faces."""
     faces = np.array(faces, dtype=np.int64, copy=True)
     for _ in range(passes):
-        edges, sides = geometry.edge_faces(faces)
-        inner = np.flatnonzero(sides[:, 1] >= 0)
-        if len(inner) == 0:
-            break
-        e, fa, fb = edges[inner], sides[inner, 0], sides[inner, 1]
-        oa = faces[fa].sum(axis=1) - e.sum(axis=1)
-        ob = faces[fb].sum(axis=1) - e.sum(axis=1)
-
-        def angle(o, p, q):
-            u, w = vertices[p] - vertices[o], vertices[q] - vertices[o]
-            return np.arctan2(np.abs(u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]), (u * w).sum(axis=1))
-
-        excess = angle(oa, e[:, 0], e[:, 1]) + angle(ob, e[:, 0], e[:, 1]) - np.pi
-        # the flipped faces (oa, ob, e0) and (ob, oa, e1) must have opposite, non-zero orientations
-        t1 = geometry.signed_areas(vertices, np.stack([oa, ob, e[:, 0]], 1))
-        t2 = geometry.signed_areas(vertices, np.stack([oa, ob, e[:, 1]], 1))
-        convex = (t1 * t2 < 0) & (np.minimum(np.abs(t1), np.abs(t2)) > 1e-9)
-        cand = np.flatnonzero((excess > 1e-9) & convex)
+        e, fa, fb, oa, ob, excess = _flip_candidates(vertices, faces)
+        cand = np.flatnonzero(excess > 1e-9)
         if len(cand) == 0:
             break
-        cand = cand[np.argsort(-excess[cand])]
-        used = np.zeros(len(faces), bool)
-        chosen = []
-        for i in cand:  # an independent set: no face in two flips of the same pass
-            if not used[fa[i]] and not used[fb[i]]:
-                used[fa[i]] = used[fb[i]] = True
-                chosen.append(i)
-        chosen = np.array(chosen)
-        faces[fa[chosen]] = np.stack([oa[chosen], ob[chosen], e[chosen, 0]], 1)
-        faces[fb[chosen]] = np.stack([ob[chosen], oa[chosen], e[chosen, 1]], 1)
-        faces = orient(vertices, faces)
+        c = _independent(cand[np.argsort(-excess[cand])], fa, fb, len(faces))
+        faces = _flipped(vertices, faces, e[c], fa[c], fb[c], oa[c], ob[c])
+    return faces
+
+
+def energy_flips(vertices: np.ndarray, faces: np.ndarray, image: np.ndarray, passes: int = 2) -> np.ndarray:
+    """Flip interior edges where the flip lowers the color error of the two faces (Lawonn & Günther's
+    criterion: connectivity follows the image, not triangle shape). Convex quadrilaterals only.
+
+    Each pass flips an independent set of candidate edges tentatively — the flipped quadrilaterals still tile
+    the same area, so one rasterization scores them all — and keeps the flips that lower the error."""
+    faces = np.array(faces, dtype=np.int64, copy=True)
+    _, err = face_stats(vertices, faces, image)
+    for _ in range(passes):
+        e, fa, fb, oa, ob, _ = _flip_candidates(vertices, faces)
+        if len(e) == 0:
+            break
+        c = _independent(np.argsort(-(err[fa] + err[fb])), fa, fb, len(faces))
+        trial = _flipped(vertices, faces, e[c], fa[c], fb[c], oa[c], ob[c])
+        _, terr = face_stats(vertices, trial, image)
+        gain = (err[fa[c]] + err[fb[c]]) - (terr[fa[c]] + terr[fb[c]])
+        keep = c[gain > 1e-6 * (err[fa[c]] + err[fb[c]] + 1e-12)]
+        if len(keep) == 0:
+            break
+        faces = _flipped(vertices, faces, e[keep], fa[keep], fb[keep], oa[keep], ob[keep])
+        _, err = face_stats(vertices, faces, image)
     return faces
 
 
@@ -210,12 +248,15 @@ def _slide_mask(vertices: np.ndarray, width: float, height: float) -> np.ndarray
     return m
 
 
-def _hold_back(prev: np.ndarray, new: np.ndarray, faces: np.ndarray, min_area: float) -> np.ndarray:
-    """Keep at `prev` the vertices of every face the step would make smaller than `min_area`, until none is
-    (ends because `prev` itself is valid)."""
+def _hold_back(prev: np.ndarray, new: np.ndarray, faces: np.ndarray, min_area: float,
+               min_angle: float) -> np.ndarray:
+    """Keep at `prev` the vertices of every face the step would make smaller than `min_area`, or sharper than
+    `min_angle` (radians) and sharper than before, until no face is (ends: `prev` itself passes)."""
     new = new.copy()
+    sharp_before = geometry.angles(prev, faces).min(axis=1)
     while True:
-        bad = geometry.signed_areas(new, faces) <= min_area
+        sharp = geometry.angles(new, faces).min(axis=1)
+        bad = (geometry.signed_areas(new, faces) <= min_area) | ((sharp < min_angle) & (sharp < sharp_before))
         if not bad.any():
             return new
         idx = np.unique(faces[bad])
@@ -238,6 +279,8 @@ def lawonn_mesh(
     split_every: int = 8,
     safe: bool = True,
     min_area: float = 0.05,
+    min_angle: float = 1.0,
+    flips: str = "energy",
     flip_every: int = 0,
     reach: float = 4.0,
     progress: bool = False,
@@ -266,8 +309,13 @@ def lawonn_mesh(
         Hold back steps that would fold the mesh (the registered method); False runs the plain algorithm.
     min_area : float
         Smallest face area in px² that the safe mode allows.
+    min_angle : float
+        Safe mode also holds back steps that make a face's smallest angle drop below this (degrees).
+    flips : 'delaunay' | 'energy'
+        Edge flips after each split round (and every `flip_every` steps): Lawson's Delaunay flips (fair
+        triangles), or flips that lower the color error (connectivity follows image edges; slivers).
     flip_every : int
-        Delaunay flips every this many steps (0: only after splits).
+        Flips every this many steps as well (0: only after splits).
     reach : float
         The longest move of a step, in multiples of `step` (the gradient is scaled so that 95 % of the
         vertices move at most `step`).
@@ -283,6 +331,12 @@ def lawonn_mesh(
     colors, err = face_stats(V, F, img)
     tol = float(err.mean()) if tolerance is None else float(tolerance)
     rounds = max(1, int(0.7 * iterations) // split_every)
+    if flips not in ("delaunay", "energy"):
+        raise InputError(f"--flips must be delaunay or energy, got {flips!r}")
+
+    def flip(V, F):
+        return delaunay_flips(V, F) if flips == "delaunay" else energy_flips(V, F, img)
+
     bar = None
     if progress:
         from tqdm import tqdm
@@ -300,7 +354,7 @@ def lawonn_mesh(
             order = np.argsort(-np.where(geometry.signed_areas(V, F) > 4 * min_area, err, -1.0))
             if n > 0:
                 V, F = split_faces(V, F, order[:n])
-                F = delaunay_flips(V, F)
+                F = flip(V, F)
                 colors, err = face_stats(V, F, img)
         g = energy_gradient(V, F, img, colors)
         gn = np.linalg.norm(g, axis=1)
@@ -314,10 +368,10 @@ def lawonn_mesh(
         new[:, 0] = np.clip(new[:, 0], 0, wid)
         new[:, 1] = np.clip(new[:, 1], 0, hgt)
         if safe:
-            new = _hold_back(V, new, F, min_area)
+            new = _hold_back(V, new, F, min_area, np.radians(min_angle))
         V = new
         if flip_every and it % flip_every == flip_every - 1:
-            F = delaunay_flips(V, F, passes=2)
+            F = flip(V, F)
         colors, err = face_stats(V, F, img)
         if history is not None:
             history.append(float(err.sum()))
@@ -350,10 +404,12 @@ def plain_overlaps(image: np.ndarray, faces: int, rng: np.random.Generator, **op
         Option("--smooth", "smooth", float, 0.01, "weight of the Laplacian regularizer against needles"),
         Option("--tolerance", "tolerance", float, None,
                "split faces whose squared color error exceeds this first (default: mean start error)"),
+        Option("--flips", "flips", str, "energy", "edge flips: energy (lower color error, the paper's look) or "
+               "delaunay (fairer triangles)", choices=("energy", "delaunay")),
     ),
 )
 def run(image, faces, *, palette=None, colors="argmax", rng, progress=False, stat="mean", iterations=80,
-        step=3.0, smooth=0.01, tolerance=None):
+        step=3.0, smooth=0.01, tolerance=None, flips="energy"):
     mesh = lawonn_mesh(image, faces, rng, iterations=iterations, step=step, smooth=smooth, tolerance=tolerance,
-                       progress=progress)
+                       flips=flips, progress=progress)
     return color_mesh(mesh, image, stat, palette, colors)
