@@ -1,0 +1,43 @@
+"""`lowpoly compare`: a contact sheet of several methods, and one-line errors for bad input."""
+
+import numpy as np
+from PIL import Image
+
+from lowpoly.cli import main
+from lowpoly.compare import caption, compare
+
+
+def test_compare_writes_a_sheet(tmp_path, capsys):
+    out = tmp_path / "sheet.png"
+    rc = main(["compare", "example:astronaut", "--methods", "delaunay,lawonn", "--faces", "40", "--size", "64",
+               "--palette", "borkfest", "-o", str(out)])
+    assert rc == 0
+    im = Image.open(out)
+    assert im.size[0] > 600 and out.stat().st_size < 400_000
+    err = capsys.readouterr().err
+    assert "CLIPScore skipped" in err and "lawonn" in err and "delaunay" in err
+
+
+def test_unregistered_method_is_one_clear_line(tmp_path, capsys):
+    out = tmp_path / "sheet.png"
+    rc = main(["compare", "example:astronaut", "--methods", "delaunay,nosuch,alsonot", "-o", str(out)])
+    assert rc == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "nosuch, alsonot are not registered" in err and "delaunay" in err
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_bad_sheet_extension(tmp_path, capsys):
+    rc = main(["compare", "example:astronaut", "--methods", "delaunay", "-o", str(tmp_path / "s.txt")])
+    assert rc == 2 and "contact sheet" in capsys.readouterr().err
+
+
+def test_compare_rows_carry_every_metric():
+    rows = compare(np.random.default_rng(0).random((48, 64, 3)).astype(np.float32), ["delaunay", "lawonn"],
+                   faces=30, size=None)
+    assert [r["method"] for r in rows] == ["delaunay", "lawonn"]
+    for r in rows:
+        assert r["faces"] == 30 and r["valid"] and r["overlaps"] == 0
+        assert {"fairness", "sa10", "psnr", "ssim", "delta_e", "seconds"} <= set(r)
+        assert "PSNR" in caption(r) and "overlaps 0" in caption(r)
