@@ -38,14 +38,36 @@ def _mean(rows, key):
 
 
 def _summary(label, rows, times):
-    return [label, len(rows), statistics.median(times) if times else float("nan"), _mean(rows, "faces"),
-            _mean(rows, "fairness"), _mean(rows, "sa10"), min(r["min_angle"] for r in rows),
-            sum(r["overlaps"] for r in rows), f"{sum(r['valid'] for r in rows)}/{len(rows)}",
-            _mean(rows, "psnr"), _mean(rows, "ssim"), _mean(rows, "delta_e")]
+    return [
+        label,
+        len(rows),
+        statistics.median(times) if times else float("nan"),
+        _mean(rows, "faces"),
+        _mean(rows, "fairness"),
+        _mean(rows, "sa10"),
+        min(r["min_angle"] for r in rows),
+        sum(r["overlaps"] for r in rows),
+        f"{sum(r['valid'] for r in rows)}/{len(rows)}",
+        _mean(rows, "psnr"),
+        _mean(rows, "ssim"),
+        _mean(rows, "delta_e"),
+    ]
 
 
-HEAD = ["method", "images", "time s (median)", "faces", "fairness", "SA<10° %", "min angle °", "overlapping faces",
-        "valid", "PSNR dB", "SSIM", "ΔE Oklab"]
+HEAD = [
+    "method",
+    "images",
+    "time s (median)",
+    "faces",
+    "fairness",
+    "SA<10° %",
+    "min angle °",
+    "overlapping faces",
+    "valid",
+    "PSNR dB",
+    "SSIM",
+    "ΔE Oklab",
+]
 
 
 # -- 1. every method on the gallery ----------------------------------------------------------------------
@@ -107,19 +129,21 @@ def gallery_table(quick: bool, scorer=None) -> tuple[str, dict]:
     head = list(HEAD)
     if scorer is not None:
         head += ["CLIP", "aesthetic"]
-        for row, (m, (r, _)) in zip(rows, per_method.items(), strict=False):
+        for row, (r, _) in zip(rows, per_method.values(), strict=False):
             row += [_mean(r, "clip"), _mean(r, "aesthetic")]
-        for row in rows[len(per_method):]:
+        for row in rows[len(per_method) :]:
             row += ["", ""]
     text = "### Every method on the gallery (F = 512, each image with one ALPS palette, softmax colors)\n\n"
     text += table(head, rows)
-    text += (f"\n\n{len(pairs)} images at 512 px, paired with the 8 ALPS palettes in turn (softmax colors, as ALPS' "
-             "published SVGs); fidelity is against the unpaletted input, so it also reflects how far the palette "
-             "is from the photo. Time is the median over the images (one run each) of `lowpoly.stylize`. ALPS' "
-             "SVGs are parsed (`lowpoly.metrics.load_result`: vertices welded within 0.01 px, border vertices "
-             "snapped within 0.25 px) and measured by the same code; *valid* counts meshes that pass "
-             "`Mesh.validate()` — ALPS' files store 3-decimal coordinates, and their near-degenerate slivers "
-             "collapse or flip at that precision.")
+    text += (
+        f"\n\n{len(pairs)} images at 512 px, paired with the 8 ALPS palettes in turn (softmax colors, as ALPS' "
+        "published SVGs); fidelity is against the unpaletted input, so it also reflects how far the palette "
+        "is from the photo. Time is the median over the images (one run each) of `lowpoly.stylize`. ALPS' "
+        "SVGs are parsed (`lowpoly.metrics.load_result`: vertices welded within 0.01 px, border vertices "
+        "snapped within 0.25 px) and measured by the same code; *valid* counts meshes that pass "
+        "`Mesh.validate()` — ALPS' files store 3-decimal coordinates, and their near-degenerate slivers "
+        "collapse or flip at that precision."
+    )
     if lines:
         text += "\n\n" + "\n".join(lines)
     return text + "\n", {"per_method": per_method, "results": results, "pairs": pairs}
@@ -140,16 +164,20 @@ def _plain(method):
     return None
 
 
-def table2(quick: bool) -> str:
+def table2(quick: bool, configs=None) -> str:
     from lowpoly.color.palette import auto_palette
     from lowpoly.image import load_image
     from lowpoly.metrics import mesh_quality, overlaps
     from lowpoly.pipeline import stylize
 
-    paper = {"gh98": (0.5829, 22.08, "15/15, 22 faces"), "lawonn": (0.6335, 14.41, "8/15, 10 faces"),
-             "triangula": (0.6588, 8.36, "0/15"), "alps": (0.8208, 1.39, "0/15")}
+    paper = {
+        "gh98": (0.5829, 22.08, "15/15, 22 faces"),
+        "lawonn": (0.6335, 14.41, "8/15, 10 faces"),
+        "triangula": (0.6588, 8.36, "0/15"),
+        "alps": (0.8208, 1.39, "0/15"),
+    }
     images = list(gallery_images().items())[: 2 if quick else 10]
-    configs = [("lawonn", {}), ("lawonn", {"smooth": 0.0})]
+    configs = list(configs or [("lawonn", {}), ("lawonn", {"flips": "delaunay"}), ("lawonn", {"smooth": 0.0})])
     from lowpoly.methods import METHODS
 
     if "gh98" in METHODS:
@@ -158,7 +186,7 @@ def table2(quick: bool) -> str:
     for method, opts in configs:
         plain = _plain(method)
         qs, folds = [], []
-        for name, src in images:
+        for _name, src in images:
             img = load_image(src)
             pal = auto_palette(img, 16, 0)
             mapped = pal.map_image(img, "soft")  # the paper soft-maps the input to the palette first
@@ -172,17 +200,43 @@ def table2(quick: bool) -> str:
                     folds.append(overlaps(out.vertices, out.faces))
         n_bad = sum(f > 0 for f in folds)
         mean_bad = np.mean([f for f in folds if f > 0]) if n_bad else 0.0
-        label = method + (" (" + ", ".join(f"{k}={v}" for k, v in opts.items()) + ")" if opts else " (defaults)")
+        label = method + (
+            " (" + ", ".join(f"{k}={v}" for k, v in opts.items()) + ")" if opts else " (defaults)"
+        )
         fair_p, sa_p, inter_p = paper.get(method, ("", "", ""))
-        rows.append([label, len(images), float(np.mean([q["fairness"] for q in qs])), fair_p,
-                     float(np.mean([q["sa10"] for q in qs])), sa_p,
-                     f"{n_bad}/{len(folds)}, {mean_bad:.0f} faces" if folds else "n/a", inter_p])
-    text = "### Table 2, triangle quality (paper protocol: k-means-16 palette, input soft-mapped, F = 512)\n\n"
-    text += table(["ours", "images", "fairness", "paper", "SA<10° %", "paper", "plain algorithm: meshes with "
-                   "overlaps, mean overlapping faces", "paper"], rows)
-    text += ("\n\nOur results are always valid (the registered methods hold back folding steps); the overlap "
-             "column runs the *plain* algorithm (no fold check) on the same inputs. See docs/evaluation.md for "
-             "why the fairness lands where it does.")
+        rows.append(
+            [
+                label,
+                len(images),
+                float(np.mean([q["fairness"] for q in qs])),
+                fair_p,
+                float(np.mean([q["sa10"] for q in qs])),
+                sa_p,
+                f"{n_bad}/{len(folds)}, {mean_bad:.0f} faces" if folds else "n/a",
+                inter_p,
+            ]
+        )
+    text = (
+        "### Table 2, triangle quality (paper protocol: k-means-16 palette, input soft-mapped, F = 512)\n\n"
+    )
+    text += table(
+        [
+            "ours",
+            "images",
+            "fairness",
+            "paper",
+            "SA<10° %",
+            "paper",
+            "plain algorithm: meshes with overlaps, mean overlapping faces",
+            "paper",
+        ],
+        rows,
+    )
+    text += (
+        "\n\nOur results are always valid (the registered methods hold back folding steps); the overlap "
+        "column runs the *plain* algorithm (no fold check) on the same inputs. See docs/evaluation.md for "
+        "why the fairness lands where it does."
+    )
     if "gh98" not in METHODS:
         text += " `gh98` is not registered in this build, so its row is missing."
     return text + "\n"
@@ -199,13 +253,13 @@ def curves(quick: bool) -> str:
     from lowpoly.metrics import evaluate, load_result
     from lowpoly.pipeline import stylize
 
-    images = list(gallery_images().items())[:1 if quick else 2]
+    images = list(gallery_images().items())[: 1 if quick else 2]
     fs = (128, 512, 2048) if quick else CURVE_FACES
     data = {}
     for method in _methods():
         for F in fs:
             vals = []
-            for name, src in images:
+            for _name, src in images:
                 img = load_image(src)
                 try:
                     mesh = stylize(img, method=method, faces=F, seed=0)
@@ -241,13 +295,17 @@ def curves(quick: bool) -> str:
     path = IMG_DIR / "quality_vs_faces.png"
     fig.savefig(path)
     plt.close(fig)
-    rows = [[m] + [f"{d[f]['psnr']:.2f} / {d[f]['fairness']:.3f}" if f in d else "" for f in fs]
-            for m, d in data.items()]
+    rows = [
+        [m] + [f"{d[f]['psnr']:.2f} / {d[f]['fairness']:.3f}" if f in d else "" for f in fs]
+        for m, d in data.items()
+    ]
     text = "### Quality vs face count (Fig. 10's 128…2048)\n\n"
     text += table(["method (PSNR dB / fairness)"] + [f"F={f}" for f in fs], rows)
-    text += (f"\n\n![quality vs faces](img/quality_vs_faces.png)\n\nMean over {len(images)} gallery image(s), "
-             "unpaletted (mean colors), so PSNR measures geometry alone. ALPS' star is its palette-constrained "
-             "512-face SVGs (their PSNR is lower because of the palette, not the mesh).")
+    text += (
+        f"\n\n![quality vs faces](img/quality_vs_faces.png)\n\nMean over {len(images)} gallery image(s), "
+        "unpaletted (mean colors), so PSNR measures geometry alone. ALPS' star is its palette-constrained "
+        "512-face SVGs (their PSNR is lower because of the palette, not the mesh)."
+    )
     return text + "\n"
 
 
@@ -274,7 +332,9 @@ def time_vs_size(quick: bool) -> str:
                 stylize(img, method=method, faces=FACES, seed=0, size=None)
                 first = time.perf_counter() - t0
                 rep = 1 if (quick or first > 20) else 3
-                med, _, _ = timed(stylize, img, method=method, faces=FACES, seed=0, size=None, repeat=rep, warmup=0)
+                med, _, _ = timed(
+                    stylize, img, method=method, faces=FACES, seed=0, size=None, repeat=rep, warmup=0
+                )
             except Exception:
                 break
             data.setdefault(method, {})[s] = med
@@ -319,21 +379,37 @@ def sheet(state: dict) -> str:
         m = load_result(p)
         rows.append({"method": "ALPS (published)", "mesh": m, **evaluate(m, img)})
     IMG_DIR.mkdir(parents=True, exist_ok=True)
-    contact_sheet(img, rows, IMG_DIR / "compare_gallery.png", title=f"{name} · F = 512 · palette {pal} (softmax)",
-                  panel_px=220)
+    contact_sheet(
+        img,
+        rows,
+        IMG_DIR / "compare_gallery.png",
+        title=f"{name} · F = 512 · palette {pal} (softmax)",
+        panel_px=220,
+    )
     return "![contact sheet](img/compare_gallery.png)\n"
 
 
 def run(quick: bool = False) -> str:
     from lowpoly.semantic import Scorer
 
-    scorer, skipped = Scorer.from_paths(os.environ.get("LOWPOLY_CLIP_MODEL"), os.environ.get("LOWPOLY_AESTHETIC_MODEL"))
+    scorer, skipped = Scorer.from_paths(
+        os.environ.get("LOWPOLY_CLIP_MODEL"), os.environ.get("LOWPOLY_AESTHETIC_MODEL")
+    )
     t = time.perf_counter()
     g, state = gallery_table(quick, scorer)
-    parts = ["## Methods: quality, fidelity, speed", g, sheet(state), table2(quick), curves(quick),
-             time_vs_size(quick)]
-    parts.append("Semantic scores: " + ("; ".join(skipped) if skipped else "CLIP and aesthetic computed from local "
-                                         "models.") + "\n")
+    parts = [
+        "## Methods: quality, fidelity, speed",
+        g,
+        sheet(state),
+        table2(quick),
+        curves(quick),
+        time_vs_size(quick),
+    ]
+    parts.append(
+        "Semantic scores: "
+        + ("; ".join(skipped) if skipped else "CLIP and aesthetic computed from local models.")
+        + "\n"
+    )
     parts.append(f"(suite time {time.perf_counter() - t:.0f} s)\n")
     return "\n".join(p for p in parts if p)
 

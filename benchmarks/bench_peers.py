@@ -19,8 +19,18 @@ FACES = 512
 
 
 def _row(name, seconds, m):
-    return [name, seconds, m["faces"], m["fairness"], m["sa10"], m["min_angle"], m["overlaps"], m["psnr"],
-            m["ssim"], m["delta_e"]]
+    return [
+        name,
+        seconds,
+        m["faces"],
+        m["fairness"],
+        m["sa10"],
+        m["min_angle"],
+        m["overlaps"],
+        m["psnr"],
+        m["ssim"],
+        m["delta_e"],
+    ]
 
 
 def run(quick: bool = False, faces: int = FACES) -> str:
@@ -31,8 +41,10 @@ def run(quick: bool = False, faces: int = FACES) -> str:
     found = {p: find_peer(p) for p in PEERS}
     head = "## Peers (Triangula, primitive)\n\n"
     if not any(found.values()):
-        return head + ("Skipped: neither `triangula` nor `primitive` is on PATH. Put either binary on PATH and "
-                       "rerun `python -m benchmarks.run --only peers` to time it side by side with lowpoly.\n")
+        return head + (
+            "Skipped: neither `triangula` nor `primitive` is on PATH. Put either binary on PATH and "
+            "rerun `python -m benchmarks.run --only peers` to time it side by side with lowpoly.\n"
+        )
     names = list(gallery_images().items())[: 1 if quick else 3]
     seconds = 10.0 if quick else 30.0
     rows, notes = [], []
@@ -58,23 +70,45 @@ def run(quick: bool = False, faces: int = FACES) -> str:
                 pts = ours["delaunay"].n_vertices
                 try:
                     svg, used = run_triangula(found["triangula"], path, pts, seconds, tmp)
-                    rows.append(_row(f"{name} · triangula ({pts} points, {seconds:g} s)", used,
-                                     measure_svg(svg, img, tiling=True)))
+                    rows.append(
+                        _row(
+                            f"{name} · triangula ({pts} points, {seconds:g} s)",
+                            used,
+                            measure_svg(svg, img, tiling=True),
+                        )
+                    )
                 except Exception as e:  # a peer's failure is a note, not a crash
                     notes.append(f"triangula failed on {name}: {e}")
             if found["primitive"]:
                 n = faces // 4 if quick else faces
                 try:
                     svg, used = run_primitive(found["primitive"], path, n, img.shape[1], tmp)
-                    rows.append(_row(f"{name} · primitive ({n} triangles)", used, measure_svg(svg, img, tiling=False)))
+                    rows.append(
+                        _row(f"{name} · primitive ({n} triangles)", used, measure_svg(svg, img, tiling=False))
+                    )
                 except Exception as e:
                     notes.append(f"primitive failed on {name}: {e}")
     missing = [p for p, b in found.items() if not b]
-    text = head + table(["run", "s", "faces", "fairness", "SA<10° %", "min angle °", "overlaps", "PSNR dB", "SSIM",
-                         "ΔE Oklab"], rows)
-    text += (f"\n\nAt {size} px, F = {faces}; Triangula gets as many points as our `delaunay` mesh has vertices and "
-             f"{seconds:g} s; primitive as many triangles as our faces (its shapes overlap: its fidelity is read "
-             "from its own SVG rendered by resvg, its quality from its triangles alone).")
+    text = head + table(
+        [
+            "run",
+            "s",
+            "faces",
+            "fairness",
+            "SA<10° %",
+            "min angle °",
+            "overlaps",
+            "PSNR dB",
+            "SSIM",
+            "ΔE Oklab",
+        ],
+        rows,
+    )
+    text += (
+        f"\n\nAt {size} px, F = {faces}; Triangula gets as many points as our `delaunay` mesh has vertices and "
+        f"{seconds:g} s; primitive as many triangles as our faces (its shapes overlap: its fidelity is read "
+        "from its own SVG rendered by resvg, its quality from its triangles alone)."
+    )
     if missing:
         text += f" Not on PATH: {', '.join(missing)}."
     if notes:

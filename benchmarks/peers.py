@@ -34,8 +34,11 @@ def run_triangula(binary: str, image: Path, points: int, seconds: float, workdir
     `triangula render` to an SVG. Returns (svg path, seconds of optimisation)."""
     js = workdir / "triangula.json"
     t = time.perf_counter()
-    proc = subprocess.Popen([binary, "run", "-img", str(image), "-out", str(js), "-p", str(points), "-r", "50"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [binary, "run", "-img", str(image), "-out", str(js), "-p", str(points), "-r", "50"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         proc.wait(timeout=seconds)
     except subprocess.TimeoutExpired:
@@ -49,21 +52,32 @@ def run_triangula(binary: str, image: Path, points: int, seconds: float, workdir
     if not js.exists():
         raise RuntimeError(f"triangula wrote no {js.name} in {seconds:g} s")
     stem = workdir / "triangula"
-    subprocess.run([binary, "render", "-in", str(js), "-out", str(stem), "-img", str(image)], check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
+    subprocess.run(
+        [binary, "render", "-in", str(js), "-out", str(stem), "-img", str(image)],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        timeout=120,
+    )
     svg = stem.with_suffix(".svg")
     if not svg.exists():
         raise RuntimeError("triangula render wrote no SVG")
     return svg, used
 
 
-def run_primitive(binary: str, image: Path, shapes: int, size: int, workdir: Path,
-                  timeout: float = 600) -> tuple[Path, float]:
+def run_primitive(
+    binary: str, image: Path, shapes: int, size: int, workdir: Path, timeout: float = 600
+) -> tuple[Path, float]:
     """Run primitive with `shapes` triangles (mode 1), output `size` px wide. (svg path, seconds)."""
     svg = workdir / "primitive.svg"
     t = time.perf_counter()
-    subprocess.run([binary, "-i", str(image), "-o", str(svg), "-n", str(shapes), "-m", "1", "-s", str(size)],
-                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=timeout)
+    subprocess.run(
+        [binary, "-i", str(image), "-o", str(svg), "-n", str(shapes), "-m", "1", "-s", str(size)],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        timeout=timeout,
+    )
     return svg, time.perf_counter() - t
 
 

@@ -44,7 +44,14 @@ def test_writes_report_with_header(tmp_path, monkeypatch, capsys):
     assert runner.main(["--only", "peers", "--quick", "-o", str(out)]) == 0
     text = out.read_text()
     assert text.startswith("# Benchmarks")
-    for needle in ("- machine:", "- date:", "- reproduce:", "python -m benchmarks.run", "## Peers", "Skipped"):
+    for needle in (
+        "- machine:",
+        "- date:",
+        "- reproduce:",
+        "python -m benchmarks.run",
+        "## Peers",
+        "Skipped",
+    ):
         assert needle in text
     assert str(ROOT) not in text  # no absolute paths of this machine
 

@@ -9,8 +9,22 @@ from lowpoly.compare import caption, compare
 
 def test_compare_writes_a_sheet(tmp_path, capsys):
     out = tmp_path / "sheet.png"
-    rc = main(["compare", "example:astronaut", "--methods", "delaunay,lawonn", "--faces", "40", "--size", "64",
-               "--palette", "borkfest", "-o", str(out)])
+    rc = main(
+        [
+            "compare",
+            "example:astronaut",
+            "--methods",
+            "delaunay,lawonn",
+            "--faces",
+            "40",
+            "--size",
+            "64",
+            "--palette",
+            "borkfest",
+            "-o",
+            str(out),
+        ]
+    )
     assert rc == 0
     im = Image.open(out)
     assert im.size[0] > 600 and out.stat().st_size < 400_000
@@ -34,8 +48,12 @@ def test_bad_sheet_extension(tmp_path, capsys):
 
 
 def test_compare_rows_carry_every_metric():
-    rows = compare(np.random.default_rng(0).random((48, 64, 3)).astype(np.float32), ["delaunay", "lawonn"],
-                   faces=30, size=None)
+    rows = compare(
+        np.random.default_rng(0).random((48, 64, 3)).astype(np.float32),
+        ["delaunay", "lawonn"],
+        faces=30,
+        size=None,
+    )
     assert [r["method"] for r in rows] == ["delaunay", "lawonn"]
     for r in rows:
         assert r["faces"] == 30 and r["valid"] and r["overlaps"] == 0

@@ -96,7 +96,9 @@ def test_snap_to_border():
     assert s.vertices.tolist() == [[0, 0], [10, 0], [10, 4], [0, 4]]
 
 
-needs_gallery = pytest.mark.skipif(not (GALLERY / "alps-results").is_dir(), reason="ALPS gallery not beside the clone")
+needs_gallery = pytest.mark.skipif(
+    not (GALLERY / "alps-results").is_dir(), reason="ALPS gallery not beside the clone"
+)
 
 
 @needs_gallery

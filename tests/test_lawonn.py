@@ -43,12 +43,14 @@ def test_exact_face_count_and_valid(faces, seed):
 @pytest.mark.parametrize("flips", ["energy", "delaunay"])
 def test_registered_method_through_stylize(flips):
     assert "lawonn" in METHODS
-    m = stylize(blobs(), method="lawonn", faces=50, palette="borkfest", seed=3, size=None, iterations=10,
-                flips=flips)
+    m = stylize(
+        blobs(), method="lawonn", faces=50, palette="borkfest", seed=3, size=None, iterations=10, flips=flips
+    )
     assert m.n_faces == 50 and m.is_valid()
     assert set(np.unique(m.palette_index)) <= set(range(len(m.palette)))
-    again = stylize(blobs(), method="lawonn", faces=50, palette="borkfest", seed=3, size=None, iterations=10,
-                    flips=flips)
+    again = stylize(
+        blobs(), method="lawonn", faces=50, palette="borkfest", seed=3, size=None, iterations=10, flips=flips
+    )
     assert np.array_equal(m.vertices, again.vertices)  # same seed, same mesh
 
 

@@ -32,15 +32,42 @@ def tiny_clip(tmp_path_factory):
     d = tmp_path_factory.mktemp("clip")
     torch.manual_seed(0)
     cfg = CLIPConfig(
-        text_config=dict(vocab_size=16, hidden_size=16, intermediate_size=32, num_hidden_layers=1,
-                         num_attention_heads=2, max_position_embeddings=16, bos_token_id=0, eos_token_id=1),
-        vision_config=dict(hidden_size=16, intermediate_size=32, num_hidden_layers=1, num_attention_heads=2,
-                           image_size=32, patch_size=8),
+        text_config=dict(
+            vocab_size=16,
+            hidden_size=16,
+            intermediate_size=32,
+            num_hidden_layers=1,
+            num_attention_heads=2,
+            max_position_embeddings=16,
+            bos_token_id=0,
+            eos_token_id=1,
+        ),
+        vision_config=dict(
+            hidden_size=16,
+            intermediate_size=32,
+            num_hidden_layers=1,
+            num_attention_heads=2,
+            image_size=32,
+            patch_size=8,
+        ),
         projection_dim=8,
     )
     CLIPModel(cfg).save_pretrained(str(d))
-    vocab = {"<|startoftext|>": 0, "<|endoftext|>": 1, "a</w>": 2, "c": 3, "a": 4, "t</w>": 5, "ca": 6,
-             "cat</w>": 7, "o": 8, "d": 9, "g</w>": 10, "do": 11, "dog</w>": 12}
+    vocab = {
+        "<|startoftext|>": 0,
+        "<|endoftext|>": 1,
+        "a</w>": 2,
+        "c": 3,
+        "a": 4,
+        "t</w>": 5,
+        "ca": 6,
+        "cat</w>": 7,
+        "o": 8,
+        "d": 9,
+        "g</w>": 10,
+        "do": 11,
+        "dog</w>": 12,
+    }
     (d / "vocab.json").write_text(json.dumps(vocab))
     (d / "merges.txt").write_text("#version: 0.2\nc a\nca t</w>\nd o\ndo g</w>\n")
     aes = d.parent / "aesthetic.pth"

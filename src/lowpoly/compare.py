@@ -13,6 +13,7 @@ Examples
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -32,14 +33,26 @@ def check_methods(names) -> list[str]:
         raise InputError("--methods is empty: give a comma-separated list such as delaunay,lawonn")
     missing = [n for n in names if n not in METHODS]
     if missing:
-        raise InputError(f"method{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
-                         f"{'are' if len(missing) > 1 else 'is'} not registered in this build "
-                         f"(available: {', '.join(sorted(METHODS))})")
+        raise InputError(
+            f"method{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+            f"{'are' if len(missing) > 1 else 'is'} not registered in this build "
+            f"(available: {', '.join(sorted(METHODS))})"
+        )
     return names
 
 
-def compare(image, methods, faces: int = 512, palette=None, colors: str | None = None, seed: int = 0,
-            size: int | None = 512, scorer=None, prompt: str | None = None, progress: bool = False) -> list[dict]:
+def compare(
+    image,
+    methods,
+    faces: int = 512,
+    palette=None,
+    colors: str | None = None,
+    seed: int = 0,
+    size: int | None = 512,
+    scorer=None,
+    prompt: str | None = None,
+    progress: bool = False,
+) -> list[dict]:
     """Run each method on `image` and measure it.
 
     Returns one dict per method: ``method``, ``mesh``, ``seconds`` and every `evaluate` metric (against the
@@ -54,8 +67,16 @@ def compare(image, methods, faces: int = 512, palette=None, colors: str | None =
     rows = []
     for name in names:
         t = time.perf_counter()
-        mesh = stylize(img, method=name, faces=faces, palette=palette, colors=colors, seed=seed, size=size,
-                       progress=progress)
+        mesh = stylize(
+            img,
+            method=name,
+            faces=faces,
+            palette=palette,
+            colors=colors,
+            seed=seed,
+            size=size,
+            progress=progress,
+        )
         row = {"method": name, "mesh": mesh, "seconds": time.perf_counter() - t}
         row.update(evaluate(mesh, img))
         if scorer is not None:
@@ -77,8 +98,14 @@ def caption(row: dict) -> str:
     return "\n".join(lines)
 
 
-def contact_sheet(image: np.ndarray, rows: list[dict], path, title: str | None = None, panel_px: int = 300,
-                  columns: int | None = None) -> Path:
+def contact_sheet(
+    image: np.ndarray,
+    rows: list[dict],
+    path,
+    title: str | None = None,
+    panel_px: int = 300,
+    columns: int | None = None,
+) -> Path:
     """Write a contact sheet: the input, then each result (rendered at the input's aspect) with `caption`."""
     import matplotlib
 
@@ -115,9 +142,13 @@ def contact_sheet(image: np.ndarray, rows: list[dict], path, title: str | None =
         ax.text(0.5, -0.03, cap, transform=ax.transAxes, ha="center", va="top", fontsize=6.5)
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.subplots_adjust(left=0.01, right=0.99, top=0.93 if title else 0.97, bottom=0.02, wspace=0.05,
-                        hspace=0.45)
+    fig.subplots_adjust(
+        left=0.01, right=0.99, top=0.93 if title else 0.97, bottom=0.02, wspace=0.05, hspace=0.45
+    )
     with atomic_path(p) as tmp:
         fig.savefig(tmp, format=p.suffix.lower().lstrip(".").replace("jpg", "jpeg"), dpi=dpi)
     plt.close(fig)
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(p, 0o666 & ~mask)  # the temporary file was private; the sheet is an ordinary file
     return p

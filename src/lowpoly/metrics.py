@@ -157,14 +157,17 @@ def render_svg(svg: str, width: int, height: int, background: str = "#ffffff") -
 
 
 def snap_to_border(mesh, tol: float = 0.25):
-    """The mesh with vertices within `tol` px of a side of the domain moved exactly onto it.
+    """The mesh with its boundary vertices (on edges used by one face) within `tol` px of a side of the
+    domain moved exactly onto it; interior vertices never move.
 
     Published SVGs store rounded coordinates (ALPS: 3 decimals in a 384-unit viewBox drawn at 512 px), so
     their border vertices sit a few hundredths of a pixel off the border."""
     v = np.array(mesh.vertices)
+    b = np.zeros(len(v), bool)
+    b[mesh.boundary_vertices] = True
     for k, size in ((0, mesh.width), (1, mesh.height)):
-        v[np.abs(v[:, k]) < tol, k] = 0.0
-        v[np.abs(v[:, k] - size) < tol, k] = size
+        v[b & (np.abs(v[:, k]) < tol), k] = 0.0
+        v[b & (np.abs(v[:, k] - size) < tol), k] = size
     return mesh.replace(vertices=v)
 
 

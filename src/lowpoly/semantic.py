@@ -42,8 +42,14 @@ def aesthetic_mlp(input_size: int = 768):
         def __init__(self):
             super().__init__()
             self.layers = nn.Sequential(
-                nn.Linear(input_size, 1024), nn.Dropout(0.2), nn.Linear(1024, 128), nn.Dropout(0.2),
-                nn.Linear(128, 64), nn.Dropout(0.1), nn.Linear(64, 16), nn.Linear(16, 1),
+                nn.Linear(input_size, 1024),
+                nn.Dropout(0.2),
+                nn.Linear(1024, 128),
+                nn.Dropout(0.2),
+                nn.Linear(128, 64),
+                nn.Dropout(0.1),
+                nn.Linear(64, 16),
+                nn.Linear(16, 1),
             )
 
         def forward(self, x):
@@ -75,22 +81,28 @@ class Scorer:
 
         self.clip_path = Path(clip_path)
         if not (self.clip_path / "config.json").is_file():
-            raise InputError(f"CLIP model folder {str(clip_path)!r} has no config.json: give a local Hugging Face "
-                             "CLIP folder (models are never downloaded)")
+            raise InputError(
+                f"CLIP model folder {str(clip_path)!r} has no config.json: give a local Hugging Face "
+                "CLIP folder (models are never downloaded)"
+            )
         self.model = CLIPModel.from_pretrained(str(self.clip_path), local_files_only=True).eval()
         self.size = int(self.model.config.vision_config.image_size)
         self.aesthetic = None
         if aesthetic_path is not None:
             p = Path(aesthetic_path)
             if not p.is_file():
-                raise InputError(f"aesthetic predictor {str(aesthetic_path)!r} does not exist: give the .pth file")
+                raise InputError(
+                    f"aesthetic predictor {str(aesthetic_path)!r} does not exist: give the .pth file"
+                )
             state = torch.load(str(p), map_location="cpu", weights_only=True)
             state = state.get("state_dict", state)
             n_in = state["layers.0.weight"].shape[1]
             dim = int(self.model.config.projection_dim)
             if n_in != dim:
-                raise InputError(f"aesthetic predictor expects {n_in}-d CLIP embeddings, the CLIP model gives "
-                                 f"{dim}-d (use the CLIP model it was trained on, ViT-L/14)")
+                raise InputError(
+                    f"aesthetic predictor expects {n_in}-d CLIP embeddings, the CLIP model gives "
+                    f"{dim}-d (use the CLIP model it was trained on, ViT-L/14)"
+                )
             self.aesthetic = aesthetic_mlp(n_in)
             self.aesthetic.load_state_dict(state)
             self.aesthetic.eval()
@@ -104,17 +116,23 @@ class Scorer:
         aesthetic = aesthetic or env.get(AESTHETIC_ENV)
         skipped = []
         if not clip:
-            skipped.append(f"CLIPScore skipped: no local CLIP model (give --clip-model PATH or set {CLIP_ENV}; "
-                           "models are never downloaded)")
+            skipped.append(
+                f"CLIPScore skipped: no local CLIP model (give --clip-model PATH or set {CLIP_ENV}; "
+                "models are never downloaded)"
+            )
             if aesthetic:
                 skipped.append("aesthetic score skipped: it needs the CLIP model too")
             else:
-                skipped.append(f"aesthetic score skipped: no predictor file (give --aesthetic-model PATH or set "
-                               f"{AESTHETIC_ENV})")
+                skipped.append(
+                    f"aesthetic score skipped: no predictor file (give --aesthetic-model PATH or set "
+                    f"{AESTHETIC_ENV})"
+                )
             return None, skipped
         if not aesthetic:
-            skipped.append(f"aesthetic score skipped: no predictor file (give --aesthetic-model PATH or set "
-                           f"{AESTHETIC_ENV})")
+            skipped.append(
+                f"aesthetic score skipped: no predictor file (give --aesthetic-model PATH or set "
+                f"{AESTHETIC_ENV})"
+            )
         return cls(clip, aesthetic), skipped
 
     def embed(self, image: np.ndarray) -> np.ndarray:
@@ -137,12 +155,16 @@ class Scorer:
             self._tokenizer = CLIPTokenizer.from_pretrained(str(self.clip_path), local_files_only=True)
         tok = self._tokenizer([text], padding=True, truncation=True, return_tensors="pt")
         with torch.no_grad():
-            out = self.model.get_text_features(input_ids=tok["input_ids"], attention_mask=tok["attention_mask"])
+            out = self.model.get_text_features(
+                input_ids=tok["input_ids"], attention_mask=tok["attention_mask"]
+            )
             f = out if isinstance(out, torch.Tensor) else out.pooler_output
             f = f / f.norm(dim=-1, keepdim=True)
         return f[0].numpy()
 
-    def scores(self, render: np.ndarray, reference: np.ndarray | None = None, prompt: str | None = None) -> dict:
+    def scores(
+        self, render: np.ndarray, reference: np.ndarray | None = None, prompt: str | None = None
+    ) -> dict:
         """``clip`` (cosine to the reference image), ``clip_text`` (to the prompt), ``aesthetic``."""
         import torch
 

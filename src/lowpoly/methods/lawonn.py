@@ -93,10 +93,14 @@ def _bilinear(image: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Image colors at points `p` (N×2, pixel coordinates, pixel centres at +0.5), bilinear, edges clamped."""
     import cv2
 
-    m = (np.asarray(p, dtype=np.float32) - 0.5).reshape(-1, 1, 2)
+    n = len(p)
+    cols = 4096  # cv2.remap wants maps under 32767 rows and columns: fold the points into a padded block
+    m = np.zeros((-(-n // cols) * cols, 2), np.float32)
+    m[:n] = np.asarray(p, dtype=np.float32) - 0.5
+    m = m.reshape(-1, cols, 2)
     out = cv2.remap(np.ascontiguousarray(image, dtype=np.float32), m[..., 0], m[..., 1], cv2.INTER_LINEAR,
                     borderMode=cv2.BORDER_REPLICATE)
-    return out.reshape(-1, 3).astype(np.float64)
+    return out.reshape(-1, 3)[:n].astype(np.float64)
 
 
 def energy_gradient(
@@ -133,7 +137,8 @@ def energy_gradient(
     grad = np.empty((V, 2))
     for c in range(2):
         grad[:, c] = np.bincount(edges[:, 0], sv * n[:, c], minlength=V) + np.bincount(
-            edges[:, 1], sw * n[:, c], minlength=V)
+            edges[:, 1], sw * n[:, c], minlength=V
+        )
     return grad
 
 
@@ -141,8 +146,13 @@ def energy_gradient(
 def _neighbour_mean(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     e = geometry.unique_edges(faces)[0]
     V = len(vertices)
-    s = np.stack([np.bincount(e[:, 0], vertices[e[:, 1], c], V) + np.bincount(e[:, 1], vertices[e[:, 0], c], V)
-                  for c in range(2)], axis=1)
+    s = np.stack(
+        [
+            np.bincount(e[:, 0], vertices[e[:, 1], c], V) + np.bincount(e[:, 1], vertices[e[:, 0], c], V)
+            for c in range(2)
+        ],
+        axis=1,
+    )
     deg = np.bincount(e.ravel(), minlength=V)
     return s / np.maximum(deg, 1)[:, None]
 
@@ -248,8 +258,9 @@ def _slide_mask(vertices: np.ndarray, width: float, height: float) -> np.ndarray
     return m
 
 
-def _hold_back(prev: np.ndarray, new: np.ndarray, faces: np.ndarray, min_area: float,
-               min_angle: float) -> np.ndarray:
+def _hold_back(
+    prev: np.ndarray, new: np.ndarray, faces: np.ndarray, min_area: float, min_angle: float
+) -> np.ndarray:
     """Keep at `prev` the vertices of every face the step would make smaller than `min_area`, or sharper than
     `min_angle` (radians) and sharper than before, until no face is (ends: `prev` itself passes)."""
     new = new.copy()
@@ -273,7 +284,7 @@ def lawonn_mesh(
     rng: np.random.Generator,
     iterations: int = 80,
     step: float = 3.0,
-    smooth: float = 0.01,
+    smooth: float = 0.02,
     tolerance: float | None = None,
     start: float = 0.6,
     split_every: int = 8,
@@ -348,8 +359,13 @@ def lawonn_mesh(
         if it % split_every == 0 and r < rounds and len(F) < faces:
             budget = (faces - len(F)) // 2
             left = rounds - r
-            n = budget if left == 1 else min(budget, int(np.ceil(budget / left)),
-                                             int((err > tol).sum()) or int(np.ceil(budget / left)))
+            n = (
+                budget
+                if left == 1
+                else min(
+                    budget, int(np.ceil(budget / left)), int((err > tol).sum()) or int(np.ceil(budget / left))
+                )
+            )
             # faces too small to split into three faces above min_area are never chosen
             order = np.argsort(-np.where(geometry.signed_areas(V, F) > 4 * min_area, err, -1.0))
             if n > 0:
@@ -391,8 +407,12 @@ def plain_overlaps(image: np.ndarray, faces: int, rng: np.random.Generator, **op
 
     m = lawonn_mesh(image, faces, rng, safe=False, **options)
     inverted = int((m.areas <= 0).sum())
-    return {"overlapping": overlaps(m.vertices, m.faces), "inverted": inverted, "valid": m.is_valid(),
-            "mesh": m}
+    return {
+        "overlapping": overlaps(m.vertices, m.faces),
+        "inverted": inverted,
+        "valid": m.is_valid(),
+        "mesh": m,
+    }
 
 
 @register(
@@ -401,15 +421,48 @@ def plain_overlaps(image: np.ndarray, faces: int, rng: np.random.Generator, **op
     options=(
         Option("--iterations", "iterations", int, 80, "gradient-descent steps"),
         Option("--step", "step", float, 3.0, "vertex move per step (95th percentile), in pixels"),
-        Option("--smooth", "smooth", float, 0.01, "weight of the Laplacian regularizer against needles"),
-        Option("--tolerance", "tolerance", float, None,
-               "split faces whose squared color error exceeds this first (default: mean start error)"),
-        Option("--flips", "flips", str, "energy", "edge flips: energy (lower color error, the paper's look) or "
-               "delaunay (fairer triangles)", choices=("energy", "delaunay")),
+        Option("--smooth", "smooth", float, 0.02, "weight of the Laplacian regularizer against needles"),
+        Option(
+            "--tolerance",
+            "tolerance",
+            float,
+            None,
+            "split faces whose squared color error exceeds this first (default: mean start error)",
+        ),
+        Option(
+            "--flips",
+            "flips",
+            str,
+            "energy",
+            "edge flips: energy (lower color error, the paper's look) or delaunay (fairer triangles)",
+            choices=("energy", "delaunay"),
+        ),
     ),
 )
-def run(image, faces, *, palette=None, colors="argmax", rng, progress=False, stat="mean", iterations=80,
-        step=3.0, smooth=0.01, tolerance=None, flips="energy"):
-    mesh = lawonn_mesh(image, faces, rng, iterations=iterations, step=step, smooth=smooth, tolerance=tolerance,
-                       flips=flips, progress=progress)
+def run(
+    image,
+    faces,
+    *,
+    palette=None,
+    colors="argmax",
+    rng,
+    progress=False,
+    stat="mean",
+    iterations=80,
+    step=3.0,
+    smooth=0.02,
+    tolerance=None,
+    flips="energy",
+):
+    mesh = lawonn_mesh(
+        image,
+        faces,
+        rng,
+        iterations=iterations,
+        step=step,
+        smooth=smooth,
+        tolerance=tolerance,
+        flips=flips,
+        progress=progress,
+    )
     return color_mesh(mesh, image, stat, palette, colors)
