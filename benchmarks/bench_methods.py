@@ -136,11 +136,12 @@ def gallery_table(quick: bool, scorer=None) -> tuple[str, dict]:
     text = "### Every method on the gallery (F = 512, each image with one ALPS palette, softmax colors)\n\n"
     text += table(head, rows)
     text += (
-        f"\n\n{len(pairs)} images at 512 px, paired with the 8 ALPS palettes in turn (softmax colors, as ALPS' "
-        "published SVGs); fidelity is against the unpaletted input, so it also reflects how far the palette "
-        "is from the photo. Time is the median over the images (one run each) of `lowpoly.stylize`. ALPS' "
-        "SVGs are parsed (`lowpoly.metrics.load_result`: vertices welded within 0.01 px, border vertices "
-        "snapped within 0.25 px) and measured by the same code; *valid* counts meshes that pass "
+        f"\n\n{len(pairs)} images at 512 px, paired with the 8 ALPS palettes in turn (softmax colors, as "
+        "ALPS' published SVGs); fidelity is against the unpaletted input, so it also reflects how far the "
+        "palette is from the photo. Time is the median over the images (one run each) of "
+        "`lowpoly.stylize`. ALPS' SVGs are parsed (`lowpoly.metrics.load_result`: vertices welded "
+        "within 0.01 px, boundary vertices snapped within 0.25 px) and measured by the same code; *valid* "
+        "counts meshes that pass "
         "`Mesh.validate()` — ALPS' files store 3-decimal coordinates, and their near-degenerate slivers "
         "collapse or flip at that precision."
     )
@@ -151,16 +152,27 @@ def gallery_table(quick: bool, scorer=None) -> tuple[str, dict]:
 
 # -- 2. Table 2's triangle-quality columns, under the paper's protocol ------------------------------------
 def _plain(method):
-    """The plain (unchecked) variant of a baseline: a callable (image, faces, rng) -> dict or Mesh, or None."""
+    """The plain (unchecked) variant of a baseline as a callable (image, faces, rng, **options) -> dict or
+    Mesh, or None: the module's `plain_overlaps` (lawonn), else its `<method>_mesh` called with
+    ``safe=False`` (gh98's `gh98_mesh`)."""
     import importlib
+    import inspect
 
     try:
         mod = importlib.import_module(f"lowpoly.methods.{method}")
     except ImportError:
         return None
-    for attr in ("plain_overlaps", "plain_gh98", "gh98_plain", "plain"):
-        if callable(getattr(mod, attr, None)):
-            return getattr(mod, attr)
+    if callable(getattr(mod, "plain_overlaps", None)):
+        return mod.plain_overlaps
+    make = getattr(mod, f"{method}_mesh", None)
+    if callable(make) and "safe" in inspect.signature(make).parameters:
+        takes_rng = "rng" in inspect.signature(make).parameters
+
+        def plain(image, faces, rng, **options):
+            extra = {"rng": rng} if takes_rng else {}
+            return make(image, faces, safe=False, **extra, **options)
+
+        return plain
     return None
 
 
@@ -177,7 +189,8 @@ def table2(quick: bool, configs=None) -> str:
         "alps": (0.8208, 1.39, "0/15"),
     }
     images = list(gallery_images().items())[: 2 if quick else 10]
-    configs = list(configs or [("lawonn", {}), ("lawonn", {"flips": "delaunay"}), ("lawonn", {"smooth": 0.0})])
+    default = [("lawonn", {}), ("lawonn", {"flips": "delaunay"}), ("lawonn", {"smooth": 0.0})]
+    configs = list(configs or default)
     from lowpoly.methods import METHODS
 
     if "gh98" in METHODS:
@@ -185,8 +198,12 @@ def table2(quick: bool, configs=None) -> str:
     rows = []
     for method, opts in configs:
         plain = _plain(method)
-        qs, folds = [], []
-        for _name, src in images:
+        qs, folds, slow = [], [], False
+        # the defaults on every image; the variants, which only show the direction of a change, on half
+        for k, (_name, src) in enumerate(images if not opts else images[: max(2, len(images) // 2)]):
+            if k == 3 and slow:
+                break
+            t0 = time.perf_counter()
             img = load_image(src)
             pal = auto_palette(img, 16, 0)
             mapped = pal.map_image(img, "soft")  # the paper soft-maps the input to the palette first
@@ -198,6 +215,8 @@ def table2(quick: bool, configs=None) -> str:
                     folds.append(int(out.get("overlapping", 0)))
                 else:
                     folds.append(overlaps(out.vertices, out.faces))
+            if k == 0:  # a slow baseline (gh98 on a pixel grid) is measured on 3 images only
+                slow = time.perf_counter() - t0 > 2 * SLOW_S
         n_bad = sum(f > 0 for f in folds)
         mean_bad = np.mean([f for f in folds if f > 0]) if n_bad else 0.0
         label = method + (
@@ -207,7 +226,7 @@ def table2(quick: bool, configs=None) -> str:
         rows.append(
             [
                 label,
-                len(images),
+                len(qs),
                 float(np.mean([q["fairness"] for q in qs])),
                 fair_p,
                 float(np.mean([q["sa10"] for q in qs])),

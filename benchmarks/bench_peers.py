@@ -105,9 +105,9 @@ def run(quick: bool = False, faces: int = FACES) -> str:
         rows,
     )
     text += (
-        f"\n\nAt {size} px, F = {faces}; Triangula gets as many points as our `delaunay` mesh has vertices and "
-        f"{seconds:g} s; primitive as many triangles as our faces (its shapes overlap: its fidelity is read "
-        "from its own SVG rendered by resvg, its quality from its triangles alone)."
+        f"\n\nAt {size} px, F = {faces}; Triangula gets as many points as our `delaunay` mesh has vertices"
+        f" and {seconds:g} s; primitive as many triangles as our faces (its shapes overlap: its fidelity is "
+        "read from its own SVG rendered by resvg, its quality from its triangles alone)."
     )
     if missing:
         text += f" Not on PATH: {', '.join(missing)}."

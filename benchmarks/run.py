@@ -74,7 +74,8 @@ def header(quick: bool, names: list[str], seconds: dict[str, float]) -> str:
     from benchmarks.common import have_gallery
 
     data = (
-        "the ALPS gallery (10 inputs, 8 palettes, ALPS' own 512-face SVGs) from `../shared/bench/alps-gallery`"
+        "the ALPS gallery (10 inputs, 8 palettes, ALPS' own 512-face SVGs) from "
+        "`../shared/bench/alps-gallery`"
         if have_gallery()
         else "scikit-image's bundled photos (the ALPS gallery was not found beside the clone)"
     )
@@ -90,9 +91,11 @@ def header(quick: bool, names: list[str], seconds: dict[str, float]) -> str:
             f"- machine: {machine()}",
             f"- date: {when}; {mode} run; suites: {times} (total {sum(seconds.values()):.0f} s)",
             f"- data: {data}",
-            "- reproduce: `python -m benchmarks.run` (full) or `python -m benchmarks.run --quick`; one suite: "
+            "- reproduce: `python -m benchmarks.run` (full) or `python -m benchmarks.run --quick`; "
+            "one suite: "
             "`python -m benchmarks.run --only NAME` or `python -m benchmarks.bench_NAME`",
-            "- times are medians of several runs on a shared machine; compare ratios measured in the same run.",
+            "- times are medians of several runs on a shared machine; compare ratios measured in the same "
+            "run.",
             "",
         ]
     )

@@ -62,3 +62,24 @@ def test_suites_expose_run(name):
 
     mod = importlib.import_module(f"benchmarks.bench_{name}")
     assert callable(mod.run)
+
+
+def test_plain_variant_lookup(monkeypatch):
+    import types
+
+    import numpy as np
+    from benchmarks.bench_methods import _plain
+
+    calls = []
+
+    def fakegh_mesh(image, faces, *, safe=True, cell=1.0):
+        calls.append((faces, safe))
+        return "mesh"
+
+    mod = types.ModuleType("lowpoly.methods.fakegh")
+    mod.fakegh_mesh = fakegh_mesh
+    monkeypatch.setitem(sys.modules, "lowpoly.methods.fakegh", mod)
+    assert _plain("fakegh")(None, 12, np.random.default_rng(0)) == "mesh"
+    assert calls == [(12, False)]  # the gh98 shape: `<method>_mesh(..., safe=False)`
+    assert _plain("lawonn").__name__ == "plain_overlaps"
+    assert _plain("delaunay") is None

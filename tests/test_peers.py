@@ -27,7 +27,8 @@ else:
     w, h = Image.open(arg("-img")).size
     open(arg("-out") + ".svg", "w").write(
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{{w}}" height="{{h}}">'
-        f'<path fill="#ff0000" d="M0,0L{{w}},0L{{w}},{{h}}Z"/><path fill="#0000ff" d="M0,0L{{w}},{{h}}L0,{{h}}Z"/></svg>')
+        f'<path fill="#ff0000" d="M0,0L{{w}},0L{{w}},{{h}}Z"/>'
+        f'<path fill="#0000ff" d="M0,0L{{w}},{{h}}L0,{{h}}Z"/></svg>')
 """
 
 FAKE_PRIMITIVE = """\
@@ -38,7 +39,8 @@ a = sys.argv[1:]
 arg = lambda flag: a[a.index(flag) + 1]
 s = int(arg("-s"))
 open(arg("-o"), "w").write(
-    f'<svg xmlns="http://www.w3.org/2000/svg" width="{{s}}" height="{{s}}"><rect width="{{s}}" height="{{s}}" fill="#808080"/>'
+    f'<svg xmlns="http://www.w3.org/2000/svg" width="{{s}}" height="{{s}}">'
+    f'<rect width="{{s}}" height="{{s}}" fill="#808080"/>'
     f'<polygon fill="#ff0000" fill-opacity="0.5" points="0,0 {{s}},0 0,{{s}}"/>'
     f'<polygon fill="#00ff00" fill-opacity="0.5" points="{{s}},{{s}} {{s}},0 0,{{s}}"/>'
     f'<polygon fill="#0000ff" fill-opacity="0.5" points="10,10 60,10 10,60"/></svg>')

@@ -88,7 +88,8 @@ def compare(
 def caption(row: dict) -> str:
     """Two or three short lines of metrics for a sheet panel."""
     lines = [
-        f"F {row['faces']} · fair {row['fairness']:.3f} · SA<10° {row['sa10']:.1f}% · overlaps {row['overlaps']}",
+        f"F {row['faces']} · fair {row['fairness']:.3f} · SA<10° {row['sa10']:.1f}% · "
+        f"overlaps {row['overlaps']}",
         f"PSNR {row['psnr']:.2f} dB · SSIM {row['ssim']:.3f} · ΔE {row['delta_e']:.2f}"
         + (f" · {row['seconds']:.1f} s" if "seconds" in row else ""),
     ]

@@ -151,7 +151,7 @@ class Scorer:
         from transformers import CLIPTokenizer
 
         if self._tokenizer is None:
-            # from_pretrained(folder): in transformers 5 the vocab_file= constructor silently ignores the files
+            # from_pretrained(folder): transformers 5's vocab_file= constructor silently ignores the files
             self._tokenizer = CLIPTokenizer.from_pretrained(str(self.clip_path), local_files_only=True)
         tok = self._tokenizer([text], padding=True, truncation=True, return_tensors="pt")
         with torch.no_grad():

@@ -98,8 +98,13 @@ def _bilinear(image: np.ndarray, p: np.ndarray) -> np.ndarray:
     m = np.zeros((-(-n // cols) * cols, 2), np.float32)
     m[:n] = np.asarray(p, dtype=np.float32) - 0.5
     m = m.reshape(-1, cols, 2)
-    out = cv2.remap(np.ascontiguousarray(image, dtype=np.float32), m[..., 0], m[..., 1], cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_REPLICATE)
+    out = cv2.remap(
+        np.ascontiguousarray(image, dtype=np.float32),
+        m[..., 0],
+        m[..., 1],
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
     return out.reshape(-1, 3)[:n].astype(np.float64)
 
 
@@ -417,7 +422,8 @@ def plain_overlaps(image: np.ndarray, faces: int, rng: np.random.Generator, **op
 
 @register(
     "lawonn",
-    "Stylized Image Triangulation (Lawonn & Günther 2019): gradient descent on the color error, splits, flips",
+    "Stylized Image Triangulation (Lawonn & Günther 2019): gradient descent on the color error, "
+    "splits, flips",
     options=(
         Option("--iterations", "iterations", int, 80, "gradient-descent steps"),
         Option("--step", "step", float, 3.0, "vertex move per step (95th percentile), in pixels"),
