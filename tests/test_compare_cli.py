@@ -1,10 +1,12 @@
 """`lowpoly compare`: a contact sheet of several methods, and one-line errors for bad input."""
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from PIL import Image
 
 from lowpoly.cli import main
-from lowpoly.compare import caption, compare
+from lowpoly.compare import caption, check_methods, compare
 
 
 def test_compare_writes_a_sheet(tmp_path, capsys):
@@ -59,3 +61,34 @@ def test_compare_rows_carry_every_metric():
         assert r["faces"] == 30 and r["valid"] and r["overlaps"] == 0
         assert {"fairness", "sa10", "psnr", "ssim", "delta_e", "seconds"} <= set(r)
         assert "PSNR" in caption(r) and "overlaps 0" in caption(r)
+
+
+def test_prompt_without_clip_is_an_error(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("LOWPOLY_CLIP_MODEL", raising=False)
+    rc = main(
+        [
+            "compare",
+            "example:astronaut",
+            "--methods",
+            "delaunay",
+            "--prompt",
+            "a woman",
+            "-o",
+            str(tmp_path / "s.png"),
+        ]
+    )
+    assert rc == 2 and "--prompt needs a local CLIP model" in capsys.readouterr().err
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.text(alphabet="abdelnuwy, ", max_size=12), max_size=4))
+def test_method_lists_are_checked(parts):
+    from lowpoly.errors import InputError
+    from lowpoly.methods import METHODS
+
+    try:
+        names = check_methods(parts)
+    except InputError as e:
+        assert "not registered" in str(e) or "is empty" in str(e)
+    else:
+        assert names and all(n in METHODS for n in names)

@@ -144,3 +144,20 @@ def test_safe_mode_never_folds_even_with_huge_steps(seed):
     m = lawonn_mesh(blobs(), 80, np.random.default_rng(seed), iterations=25, step=8.0, smooth=0.0)
     m.validate()
     assert overlaps(m.vertices, m.faces) == 0
+
+
+@pytest.mark.parametrize(
+    "bad", [{"iterations": 0}, {"step": -1.0}, {"smooth": 1.5}, {"tolerance": -2.0}, {"flips": "random"}]
+)
+def test_bad_options_are_input_errors(bad):
+    from lowpoly.errors import InputError
+
+    with pytest.raises(InputError):
+        stylize(blobs(), method="lawonn", faces=30, size=None, **bad)
+
+
+@settings(max_examples=6, deadline=None)
+@given(iterations=st.integers(1, 12), faces=st.integers(4, 60))
+def test_few_iterations_still_hit_the_face_count(iterations, faces):
+    m = lawonn_mesh(blobs(), faces, np.random.default_rng(0), iterations=iterations)
+    assert m.n_faces == faces and m.is_valid()

@@ -248,6 +248,8 @@ def _cmd_compare(args) -> int:
     names = check_methods(args.methods.split(","))
     img = load_image(args.input)
     scorer, skipped = Scorer.from_paths(args.clip_model, args.aesthetic_model)
+    if args.prompt and scorer is None:
+        raise InputError("--prompt needs a local CLIP model: give --clip-model DIR or set LOWPOLY_CLIP_MODEL")
     if not args.quiet:
         for line in skipped:
             print(line, file=sys.stderr)
