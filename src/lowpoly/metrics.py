@@ -117,8 +117,8 @@ def evaluate(mesh, image: np.ndarray | None = None) -> dict:
     --------
     >>> import numpy as np
     >>> from lowpoly.mesh import Mesh
-    >>> m = Mesh([[0, 0], [4, 0], [4, 4], [0, 4]], [[0, 1, 2], [0, 2, 3]], 4, 4)
-    >>> r = evaluate(m, np.full((4, 4, 3), 0.5))
+    >>> m = Mesh([[0, 0], [8, 0], [8, 8], [0, 8]], [[0, 1, 2], [0, 2, 3]], 8, 8)
+    >>> r = evaluate(m, np.full((8, 8, 3), 0.5))
     >>> r["overlaps"], r["valid"], r["psnr"]
     (0, True, inf)
     """
