@@ -140,7 +140,7 @@ def gallery_table(quick: bool, scorer=None) -> tuple[str, dict]:
         "ALPS' published SVGs); fidelity is against the unpaletted input, so it also reflects how far the "
         "palette is from the photo. Time is the median over the images (one run each) of "
         "`lowpoly.stylize`. ALPS' SVGs are parsed (`lowpoly.metrics.load_result`: vertices welded "
-        "within 0.01 px, boundary vertices snapped within 0.25 px) and measured by the same code; *valid* "
+        "within 0.005 px, boundary vertices snapped within 0.25 px) and measured by the same code; *valid* "
         "counts meshes that pass "
         "`Mesh.validate()` — ALPS' files store 3-decimal coordinates, and their near-degenerate slivers "
         "collapse or flip at that precision."

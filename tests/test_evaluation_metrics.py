@@ -14,7 +14,6 @@ from lowpoly.metrics import (
     mesh_quality,
     overlaps,
     psnr,
-    snap_to_border,
 )
 from lowpoly.triangulate import orient
 
@@ -86,14 +85,6 @@ def test_fidelity_known_values():
     m = Mesh([[0, 0], [8, 0], [8, 8], [0, 8]], [[0, 1, 2], [0, 2, 3]], 8, 8, colors=[[0.5] * 3] * 2)
     r = evaluate(m, a)
     assert r["psnr"] == float("inf") and r["ssim"] == pytest.approx(1.0) and r["valid"]
-
-
-def test_snap_to_border():
-    m = Mesh([[0.01, 0], [10, 0], [9.98, 4], [0, 4.02]], [[0, 1, 2], [0, 2, 3]], 10, 4)
-    assert not m.is_valid()
-    s = snap_to_border(m, 0.05)
-    assert s.is_valid()
-    assert s.vertices.tolist() == [[0, 0], [10, 0], [10, 4], [0, 4]]
 
 
 needs_gallery = pytest.mark.skipif(

@@ -78,8 +78,11 @@ def ssim(a: np.ndarray, b: np.ndarray) -> float:
     """Structural similarity (scikit-image, over color channels) between two float images."""
     from skimage.metrics import structural_similarity
 
-    return float(structural_similarity(np.asarray(a, np.float64), np.asarray(b, np.float64), channel_axis=2,
-                                       data_range=1.0))
+    return float(
+        structural_similarity(
+            np.asarray(a, np.float64), np.asarray(b, np.float64), channel_axis=2, data_range=1.0
+        )
+    )
 
 
 def delta_e_oklab(a: np.ndarray, b: np.ndarray) -> float:
@@ -156,25 +159,10 @@ def render_svg(svg: str, width: int, height: int, background: str = "#ffffff") -
     return np.asarray(img, dtype=np.float32) / 255.0
 
 
-def snap_to_border(mesh, tol: float = 0.25):
-    """The mesh with its boundary vertices (on edges used by one face) within `tol` px of a side of the
-    domain moved exactly onto it; interior vertices never move.
-
-    Published SVGs store rounded coordinates (ALPS: 3 decimals in a 384-unit viewBox drawn at 512 px), so
-    their border vertices sit a few hundredths of a pixel off the border."""
-    v = np.array(mesh.vertices)
-    b = np.zeros(len(v), bool)
-    b[mesh.boundary_vertices] = True
-    for k, size in ((0, mesh.width), (1, mesh.height)):
-        v[b & (np.abs(v[:, k]) < tol), k] = 0.0
-        v[b & (np.abs(v[:, k] - size) < tol), k] = size
-    return mesh.replace(vertices=v)
-
-
-def load_result(path, weld_tol: float = 1e-2, snap: float = 0.25):
-    """Another tool's SVG of triangles as a Mesh: welded within `weld_tol` px (rounded coordinates of a
-    shared corner differ in the last digit), border vertices snapped within `snap` px. Not validated: the
+def load_result(path, weld_tol: float = 5e-3, snap: float = 0.25):
+    """Another tool's SVG of triangles as a Mesh (`lowpoly.export.svg.load`: vertices welded within
+    `weld_tol` px, boundary vertices within `snap` px of the canvas border put onto it). Not validated: the
     caller measures what it got (`evaluate` reports ``valid``)."""
     from .export.svg import load
 
-    return snap_to_border(load(path, weld_tol=weld_tol), snap)
+    return load(path, weld_tol=weld_tol, snap=snap)

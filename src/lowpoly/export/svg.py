@@ -26,6 +26,7 @@ import numpy as np
 
 from ..color.palette import Palette, parse_hex, to_hex
 from ..errors import InputError
+from ..geometry import boundary_edges
 from ..mesh import Mesh
 from ..triangulate.delaunay import orient
 
@@ -101,7 +102,11 @@ def _weld(points: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
 
     pairs = cKDTree(points).query_pairs(tol, output_type="ndarray")
     n = len(points)
-    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)) if len(pairs) else coo_matrix((n, n))
+    g = (
+        coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        if len(pairs)
+        else coo_matrix((n, n))
+    )
     _, label = connected_components(g, directed=False)
     uniq = np.zeros((label.max() + 1, 2))
     np.add.at(uniq, label, points)
@@ -154,16 +159,27 @@ def read_triangles(path) -> tuple[np.ndarray, np.ndarray, float, float, list]:
     return tris, np.array(fills), width, height, values
 
 
-def load(path, weld_tol: float = 2e-3) -> Mesh:
-    """Parse an SVG of triangles back into a Mesh (vertices welded within `weld_tol` px, faces oriented).
+def load(path, weld_tol: float = 5e-3, snap: float = 0.25) -> Mesh:
+    """Parse an SVG of triangles back into a Mesh.
 
-    A palette written by `save` (in the metadata and layer attributes) is restored with the indices."""
+    SVG writers round coordinates, so corners of neighbouring triangles that are closer than `weld_tol` px
+    become one vertex, and vertices on the mesh boundary within `snap` px of the canvas border are put
+    exactly on it (interior vertices are never moved). Nothing
+    else is repaired: a file with holes, folds or slivers loads as a mesh that fails `validate()`, which is
+    how other tools' output is measured. A palette written by `save` (in the metadata and layer
+    attributes) is restored with the indices."""
     tris, fills, width, height, values = read_triangles(path)
     verts, label = _weld(tris.reshape(-1, 2), weld_tol)
     faces = orient(verts, label.reshape(-1, 3))
+    on_boundary = np.zeros(len(verts), bool)
+    on_boundary[boundary_edges(faces).ravel()] = True
+    for k, side in ((0, width), (1, height)):
+        x = verts[:, k]
+        x[on_boundary & (np.abs(x) < snap)] = 0.0
+        x[on_boundary & (np.abs(x - side) < snap)] = side
     text = Path(path).read_text(errors="replace")
     palette, index = None, None
-    marker = 'lowpoly:palette name='
+    marker = "lowpoly:palette name="
     if marker in text:
         import re
 
@@ -173,5 +189,12 @@ def load(path, weld_tol: float = 2e-3) -> Mesh:
             ks = [v.get(f"{{{_LOWPOLY_NS}}}palette-index") for v in values]
             if all(k is not None for k in ks):
                 index = np.array([int(k) for k in ks], np.int64)
-    return Mesh(verts, faces, width, height, colors=fills, palette=palette if index is not None else None,
-                palette_index=index)
+    return Mesh(
+        verts,
+        faces,
+        width,
+        height,
+        colors=fills,
+        palette=palette if index is not None else None,
+        palette_index=index,
+    )
