@@ -23,7 +23,7 @@ from benchmarks.common import REPO, alps_result, gallery_images, gallery_palette
 IMG_DIR = REPO / "docs" / "img"
 FACES = 512
 CURVE_FACES = (128, 256, 512, 1024, 2048)
-SLOW_S = 60.0  # a method slower than this per image is measured on fewer images
+SLOW_S = 15.0  # a method slower than this per image is measured on fewer images and sizes
 
 
 def _methods() -> list[str]:
@@ -99,7 +99,7 @@ def gallery_table(quick: bool, scorer=None) -> tuple[str, dict]:
                 r.update(scorer.scores(render(mesh, img.shape[1], img.shape[0]), img))
             rows.append(r)
             results[(method, name)] = mesh
-            if k == 0 and times[0] > SLOW_S and len(todo) > 3:
+            if k == 0 and times[0] > SLOW_S and len(todo) > 3 and not quick:
                 todo = todo[:3]
                 lines.append(f"- `{method}` takes {times[0]:.0f} s per image: measured on 3 images only")
             k += 1
@@ -262,7 +262,7 @@ def table2(quick: bool, configs=None) -> str:
 
 
 # -- 3. quality vs face count (Fig. 10) ---------------------------------------------------------------
-def curves(quick: bool) -> str:
+def curves(quick: bool, speed: dict | None = None) -> str:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -274,11 +274,14 @@ def curves(quick: bool) -> str:
 
     images = list(gallery_images().items())[: 1 if quick else 2]
     fs = (128, 512, 2048) if quick else CURVE_FACES
-    data = {}
+    data, reduced = {}, []
     for method in _methods():
-        for F in fs:
+        slow = (speed or {}).get(method, 0.0) > SLOW_S / 3
+        if slow and not quick:
+            reduced.append(method)
+        for F in fs if not slow else (128, 512, 2048):
             vals = []
-            for _name, src in images:
+            for _name, src in images[:1] if slow else images:
                 img = load_image(src)
                 try:
                     mesh = stylize(img, method=method, faces=F, seed=0)
@@ -320,6 +323,11 @@ def curves(quick: bool) -> str:
     ]
     text = "### Quality vs face count (Fig. 10's 128…2048)\n\n"
     text += table(["method (PSNR dB / fairness)"] + [f"F={f}" for f in fs], rows)
+    if reduced:
+        text += (
+            f"\n\n{', '.join(reduced)}: over {SLOW_S / 3:g} s per image, so measured on one image at "
+            "F = 128, 512, 2048."
+        )
     text += (
         f"\n\n![quality vs faces](img/quality_vs_faces.png)\n\nMean over {len(images)} gallery image(s), "
         "unpaletted (mean colors), so PSNR measures geometry alone. ALPS' star is its palette-constrained "
@@ -350,13 +358,17 @@ def time_vs_size(quick: bool) -> str:
                 t0 = time.perf_counter()
                 stylize(img, method=method, faces=FACES, seed=0, size=None)
                 first = time.perf_counter() - t0
-                rep = 1 if (quick or first > 20) else 3
-                med, _, _ = timed(
-                    stylize, img, method=method, faces=FACES, seed=0, size=None, repeat=rep, warmup=0
-                )
+                if quick or first > SLOW_S / 3:
+                    med = first  # one run: the slow ones would take minutes
+                else:
+                    med, _, _ = timed(
+                        stylize, img, method=method, faces=FACES, seed=0, size=None, repeat=3, warmup=0
+                    )
             except Exception:
                 break
             data.setdefault(method, {})[s] = med
+            if first > 2 * SLOW_S:
+                break  # the next size would take four times as long
     fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
     for method, d in data.items():
         x = sorted(d)
@@ -372,7 +384,7 @@ def time_vs_size(quick: bool) -> str:
     fig.savefig(IMG_DIR / "time_vs_size.png")
     plt.close(fig)
     rows = [[m] + [d.get(s, "") for s in sizes] for m, d in data.items()]
-    text = "### Time vs image size (F = 512, seconds, median of 3 runs; 1 run where one takes over 20 s)\n\n"
+    text = "### Time vs image size (F = 512, seconds, median of 3 runs; 1 run where one takes over 5 s)\n\n"
     text += table(["method"] + [f"{s}²" for s in sizes], rows)
     text += "\n\n![time vs size](img/time_vs_size.png)\n"
     return text
@@ -421,7 +433,7 @@ def run(quick: bool = False) -> str:
         g,
         sheet(state),
         table2(quick),
-        curves(quick),
+        curves(quick, {m: statistics.median(t) for m, (_, t) in state["per_method"].items()}),
         time_vs_size(quick),
     ]
     parts.append(
