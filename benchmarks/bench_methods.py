@@ -23,6 +23,16 @@ from benchmarks.common import REPO, alps_result, gallery_images, gallery_palette
 IMG_DIR = REPO / "docs" / "img"
 FACES = 512
 CURVE_FACES = (128, 256, 512, 1024, 2048)
+def img_dir(quick: bool) -> Path:
+    """docs/img for the full run; a scratch folder for --quick, so a quick run never replaces the committed
+    figures."""
+    import tempfile
+
+    d = IMG_DIR if not quick else Path(tempfile.gettempdir()) / "lowpoly-bench-quick"
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
 SLOW_S = 15.0  # a method slower than this per image is measured on fewer images and sizes
 
 
@@ -298,7 +308,6 @@ def curves(quick: bool, speed: dict | None = None) -> str:
             p = alps_result(name, pal) if have_gallery() else None
             if p is not None:
                 alps.append(evaluate(load_result(p), img))
-    IMG_DIR.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), dpi=100)
     for method, d in data.items():
         x = sorted(d)
@@ -314,7 +323,7 @@ def curves(quick: bool, speed: dict | None = None) -> str:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    path = IMG_DIR / "quality_vs_faces.png"
+    path = img_dir(quick) / "quality_vs_faces.png"
     fig.savefig(path)
     plt.close(fig)
     rows = [
@@ -380,8 +389,7 @@ def time_vs_size(quick: bool) -> str:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    IMG_DIR.mkdir(parents=True, exist_ok=True)
-    fig.savefig(IMG_DIR / "time_vs_size.png")
+    fig.savefig(img_dir(quick) / "time_vs_size.png")
     plt.close(fig)
     rows = [[m] + [d.get(s, "") for s in sizes] for m, d in data.items()]
     text = "### Time vs image size (F = 512, seconds, median of 3 runs; 1 run where one takes over 5 s)\n\n"
@@ -391,7 +399,7 @@ def time_vs_size(quick: bool) -> str:
 
 
 # -- 5. a contact sheet of the gallery's first image ----------------------------------------------------
-def sheet(state: dict) -> str:
+def sheet(state: dict, quick: bool = False) -> str:
     from lowpoly.compare import contact_sheet
     from lowpoly.image import load_image
     from lowpoly.metrics import evaluate, load_result
@@ -409,11 +417,10 @@ def sheet(state: dict) -> str:
     if p is not None:
         m = load_result(p)
         rows.append({"method": "ALPS (published)", "mesh": m, **evaluate(m, img)})
-    IMG_DIR.mkdir(parents=True, exist_ok=True)
     contact_sheet(
         img,
         rows,
-        IMG_DIR / "compare_gallery.png",
+        img_dir(quick) / "compare_gallery.png",
         title=f"{name} · F = 512 · palette {pal} (softmax)",
         panel_px=220,
     )
@@ -431,7 +438,7 @@ def run(quick: bool = False) -> str:
     parts = [
         "## Methods: quality, fidelity, speed",
         g,
-        sheet(state),
+        sheet(state, quick),
         table2(quick),
         curves(quick, {m: statistics.median(t) for m, (_, t) in state["per_method"].items()}),
         time_vs_size(quick),

@@ -130,7 +130,9 @@ def contact_sheet(
     cols = columns or min(n, 4)
     nrow = -(-n // cols)
     dpi = 100
-    fig_w, fig_h = cols * (pw + 20) / dpi, nrow * (ph + 90) / dpi + (0.4 if title else 0)
+    # each row: the panel, its title above (25 px) and a caption of up to three lines below (55 px)
+    head_px, cap_px = (40 if title else 10), 55
+    fig_w, fig_h = cols * (pw + 20) / dpi, (nrow * (ph + 25 + cap_px) + head_px) / dpi
     fig, axes = plt.subplots(nrow, cols, figsize=(fig_w, fig_h), dpi=dpi, squeeze=False)
     for ax in axes.ravel():
         ax.axis("off")
@@ -144,7 +146,12 @@ def contact_sheet(
     if title:
         fig.suptitle(title, fontsize=11)
     fig.subplots_adjust(
-        left=0.01, right=0.99, top=0.93 if title else 0.97, bottom=0.02, wspace=0.05, hspace=0.45
+        left=0.01,
+        right=0.99,
+        top=1 - (head_px + 25) / (fig_h * dpi),
+        bottom=cap_px / (fig_h * dpi),
+        wspace=0.05,
+        hspace=(25 + cap_px) / ph,
     )
     with atomic_path(p) as tmp:
         fig.savefig(tmp, format=p.suffix.lower().lstrip(".").replace("jpg", "jpeg"), dpi=dpi)
