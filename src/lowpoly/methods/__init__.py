@@ -6,5 +6,6 @@ Importing this package registers every built-in method in `METHODS`.
 from .registry import METHODS, Method, Option, get_method, register
 
 from . import delaunay  # noqa: E402,F401  (registers "delaunay")
+from . import alps  # noqa: E402,F401  (registers "alps")
 
 __all__ = ["METHODS", "Method", "Option", "get_method", "register"]

@@ -1,0 +1,190 @@
+"""Method `alps`: the ALPS optimizer (Wiersma et al., SIGGRAPH 2026, Sec. 3–4) with image guidance.
+
+Saliency density → weighted Voronoi stippling with several times more faces than asked → Delaunay →
+color field fitted to the (palette-mapped) image → gradient steps on positions and field under the image
+guidance and the regularizers, each step made safe by the line search, with edge-collapse simplification
+down to exactly F faces → softmax or argmax palette colors. Structural modes: ``symmetry`` (exact vertical
+mirror), ``grid`` (Eulerian grid, fixed topology), ``circle`` (a fixed ring, blue noise inside) and a user
+``density`` map.
+
+Examples
+--------
+>>> import numpy as np
+>>> from lowpoly.color.palette import parse_palette
+>>> img = np.random.default_rng(0).random((48, 48, 3)).astype(np.float32)
+>>> m = alps(img, 32, palette=parse_palette("slowly"), steps=4, grid=True, rng=np.random.default_rng(0))
+>>> m.n_faces, m.is_valid()
+(32, True)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..color.palette import Palette, parse_palette
+from ..errors import InputError
+from ..image import load_image, resize
+from ..mesh import Mesh
+from ..sampling import border_count, border_points
+from ..sampling.stipple import saliency_density, stipple
+from ..triangulate import delaunay
+from .registry import Option, register
+
+
+def initial_mesh(width: int, height: int, faces: int, density: np.ndarray, rng: np.random.Generator,
+                 iterations: int = 20) -> Mesh:
+    """Sec. 3.1: stippled interior points, evenly spaced border points, Delaunay; exactly `faces` faces."""
+    h = border_count(width, height, faces)
+    n_in = (faces - h + 2) // 2
+    bp = border_points(width, height, h)
+    pts = np.concatenate([bp, stipple(density, n_in, rng, fixed=bp, iterations=iterations)])
+    return Mesh(pts, delaunay(pts), width, height)
+
+
+def _density_map(spec, image: np.ndarray, gamma: float) -> np.ndarray:
+    hgt, wid = image.shape[:2]
+    if spec is None:
+        return saliency_density(image, gamma=gamma)
+    d = spec if isinstance(spec, np.ndarray) else load_image(spec)
+    d = np.asarray(d, np.float64)
+    if d.ndim == 3:
+        d = d.mean(axis=2)
+    d = resize(d.astype(np.float32), wid, hgt).astype(np.float64)
+    if not np.isfinite(d).all() or d.min() < 0 or d.max() <= 0:
+        raise InputError("the density map must be a non-negative image with some non-zero pixels")
+    d = (d / d.max()) ** float(gamma)
+    return 0.9 * d / max(d.mean(), 1e-9) + 0.1
+
+
+def alps(
+    image: np.ndarray,
+    faces: int,
+    *,
+    palette: Palette | None = None,
+    colors: str = "argmax",
+    rng: np.random.Generator | None = None,
+    progress: bool = False,
+    steps: int = 300,
+    symmetry: bool = False,
+    grid: bool = False,
+    circle: bool = False,
+    density=None,
+    gamma: float = 1.0,
+    ratio: float = 4.0,
+    render_size: int = 256,
+    fairness: float | None = None,
+    min_angle: float = 10.0,
+    device: str = "cpu",
+    guidance=None,
+    simplify=None,
+    cpu_threads: int | None = 1,
+) -> Mesh:
+    """An ALPS low-poly mesh of exactly `faces` faces over `image` (float sRGB, H×W×3).
+
+    `guidance` replaces the default `ImageGuidance` (any ``loss(rendered) -> scalar``); `simplify` the
+    default `lowpoly.simplify.simplify`. See the module docstring for the modes. `cpu_threads` bounds
+    torch's CPU threads during the run (1 by default: the steps are small, and on a shared CPU more threads
+    spin against other processes; None keeps torch's setting)."""
+    import torch
+
+    if sum(map(bool, (symmetry, grid, circle))) > 1:
+        raise InputError("choose at most one of --symmetry, --grid and --circle")
+    if not isinstance(steps, int) or steps < 0:
+        raise InputError(f"--steps must be a whole number >= 0, got {steps!r}")
+    rng = rng or np.random.default_rng(0)
+    seed = int(rng.integers(2**31))
+    threads = torch.get_num_threads()
+    if cpu_threads:
+        torch.set_num_threads(int(cpu_threads))
+    try:
+        return _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, grid, circle, density,
+                     gamma, ratio, render_size, fairness, min_angle, device, guidance, simplify)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, grid, circle, density, gamma,
+          ratio, render_size, fairness, min_angle, device, guidance, simplify):
+    import torch
+
+    from ..optimize.color_field import ColorField, fit_field
+    from ..optimize.guidance import ImageGuidance
+    from ..optimize.modes import circle_mesh, grid_mesh, mirror
+    from ..optimize.optimizer import Weights, optimize
+
+    torch.manual_seed(seed)
+    hgt, wid = image.shape[:2]
+    pal = palette if palette is not None else parse_palette("auto:16", image, seed % 1000)
+    dens = _density_map(density, image, gamma)
+    # the guidance target: the input mapped softly onto the palette (Sec. 4.1.1), at the render resolution
+    s = render_size / max(wid, hgt)
+    rw, rh = max(2, int(round(wid * s))), max(2, int(round(hgt * s)))
+    target_np = resize(pal.map_image(image, "soft"), rw, rh)
+    target = torch.tensor(target_np, dtype=torch.float32, device=device)
+    field = fit_field(ColorField(torch.tensor(pal.colors, dtype=torch.float32), seed=seed).to(device), target,
+                      seed=seed)
+    guide = guidance if guidance is not None else ImageGuidance(target)
+    w = Weights() if fairness is None else Weights(fairness=fairness)
+    locked = None
+    fixed = grid or circle
+    simplifier = simplify
+    if simplifier is None and not fixed:
+        try:
+            from ..simplify import simplify as simplifier
+        except ImportError:  # no simplifier stage: start at F faces and keep the topology
+            simplifier = None
+    coarse = simplifier is not None
+    if symmetry:
+        if faces % 2:
+            raise InputError(f"--symmetry needs an even face count (each face has a mirror twin), got {faces}")
+        half_w = wid / 2.0
+        dsym = 0.5 * (dens + dens[:, ::-1])[:, : max(2, wid // 2)]
+        target_faces = faces // 2
+        start = int(ratio * target_faces) if coarse else target_faces
+        mesh = initial_mesh(half_w, hgt, start, dsym, rng)
+        dens_opt = dsym
+    elif grid:
+        mesh, target_faces, dens_opt = grid_mesh(wid, hgt, faces), faces, dens
+    elif circle:
+        mesh, locked = circle_mesh(wid, hgt, faces, rng)
+        target_faces, dens_opt = faces, dens
+    else:
+        target_faces = faces
+        start = int(ratio * faces) if coarse else faces
+        mesh = initial_mesh(wid, hgt, start, dens, rng)
+        dens_opt = dens
+    min_area = max(0.5, 1.0 * (max(wid, hgt) / 512.0) ** 2)  # ≥ 1 px² at 512 px, never under 0.5 px²
+    res = optimize(mesh, guide, field, faces=target_faces, steps=steps, render_size=render_size, weights=w,
+                   density=dens_opt, locked=locked, mirror=symmetry, fixed_topology=fixed or not coarse,
+                   min_area=min_area, min_angle=min_angle, simplify=simplifier, device=device, progress=progress)
+    idx = res.argmax
+    cols = pal.colors[idx] if colors == "argmax" else res.softmax
+    out = res.mesh.replace(colors=cols, palette=pal if palette is not None else None,
+                           palette_index=idx if palette is not None else None)
+    if symmetry:
+        out = mirror(out)
+    out.validate(min_area=0.5 * min_area)
+    out.meta["alps"] = {"steps": steps, "loss": res.history[-1][0] if res.history else None}
+    return out
+
+
+@register(
+    "alps",
+    "ALPS optimizer: stippled Delaunay, color field, safe gradient steps, fine-to-coarse simplification",
+    options=(
+        Option("--steps", "steps", int, 300, "optimization steps"),
+        Option("--symmetry", "symmetry", None, False, "exact vertical mirror symmetry", action="store_true"),
+        Option("--grid", "grid", None, False, "Eulerian grid, fixed topology (needs an even --faces)",
+               action="store_true"),
+        Option("--circle", "circle", None, False, "a fixed ring of vertices; only the inside moves",
+               action="store_true"),
+        Option("--density", "density", str, None, "grayscale image: where to put detail (white = more)",
+               metavar="MAP"),
+        Option("--gamma", "gamma", float, 1.0, "density contrast (> 1 concentrates detail)"),
+        Option("--fairness", "fairness", float, 0.02, "weight of the triangle-fairness term"),
+        Option("--device", "device", str, "cpu", "torch device: cpu or cuda"),
+    ),
+    default_stat="mean",
+)
+def run(image, faces, *, palette=None, colors="argmax", rng, progress=False, stat="mean", **options):
+    return alps(image, faces, palette=palette, colors=colors, rng=rng, progress=progress, **options)

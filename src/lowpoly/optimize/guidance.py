@@ -1,0 +1,95 @@
+"""Guidance: what the optimizer is steered by, as a differentiable ``loss(rendered) -> scalar``.
+
+ALPS (Sec. 3.3) steers with score distillation; the default here is `ImageGuidance`, a perceptual
+image-space loss against the input (the palette-mapped input when a palette is given): Oklab error at
+several blur scales — coarse scales reward getting regions right rather than copying pixels — plus an edge
+term matching Oklab lightness gradients, which pulls mesh edges onto image edges. Any callable with the
+`Guidance` signature plugs in (score distillation is one).
+
+Examples
+--------
+>>> import torch
+>>> target = torch.rand(32, 32, 3)
+>>> g = ImageGuidance(target)
+>>> float(g(target)) < 1e-9 < float(g(torch.zeros(32, 32, 3)))
+True
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import torch
+import torch.nn.functional as F
+
+_M1 = torch.tensor([[0.4122214708, 0.5363325363, 0.0514459929],
+                    [0.2119034982, 0.6806995451, 0.1073969566],
+                    [0.0883024619, 0.2817188376, 0.6299787005]])
+_M2 = torch.tensor([[0.2104542553, 0.7936177850, -0.0040720468],
+                    [1.9779984951, -2.4285922050, 0.4505937099],
+                    [0.0259040371, 0.7827717662, -0.8086757660]])
+
+
+class Guidance(Protocol):
+    """Anything that scores a rendered (H, W, 3) sRGB tensor with a differentiable scalar loss."""
+
+    def __call__(self, image: torch.Tensor) -> torch.Tensor: ...
+
+
+def srgb_to_oklab(rgb: torch.Tensor) -> torch.Tensor:
+    """Differentiable sRGB → Oklab on (..., 3) tensors (Ottosson 2020)."""
+    c = rgb.clamp(0.0, 1.0)
+    lin = torch.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055).clamp_min(1e-8) ** 2.4)
+    lms = lin @ _M1.to(rgb).T
+    lms = lms.clamp_min(1e-9) ** (1.0 / 3.0)
+    return lms @ _M2.to(rgb).T
+
+
+def _gauss(img: torch.Tensor, sigma: float) -> torch.Tensor:
+    """Separable Gaussian blur of a (C, H, W) tensor (reflect padding)."""
+    if sigma <= 0:
+        return img
+    r = max(1, int(3 * sigma))
+    x = torch.arange(-r, r + 1, dtype=img.dtype, device=img.device)
+    k = torch.exp(-0.5 * (x / sigma) ** 2)
+    k = k / k.sum()
+    C = img.shape[0]
+    a = img[None]
+    a = F.conv2d(F.pad(a, (r, r, 0, 0), mode="reflect"), k.view(1, 1, 1, -1).expand(C, 1, 1, -1), groups=C)
+    a = F.conv2d(F.pad(a, (0, 0, r, r), mode="reflect"), k.view(1, 1, -1, 1).expand(C, 1, -1, 1), groups=C)
+    return a[0]
+
+
+def _grads(L: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    return L[:, :, 1:] - L[:, :, :-1], L[:, 1:, :] - L[:, :-1, :]
+
+
+class ImageGuidance:
+    """Perceptual loss against a target image: Σ_s ‖blur_s(Oklab(r)) − blur_s(Oklab(t))‖² + an edge term.
+
+    Parameters
+    ----------
+    target : (H, W, 3) tensor
+        sRGB target at the render resolution.
+    scales : sequence of float
+        Gaussian σ in pixels of the render (0 = unblurred).
+    edge_weight : float
+        Weight of the Oklab-lightness gradient term (at σ = 1 px).
+    """
+
+    def __init__(self, target: torch.Tensor, scales=(0.0, 1.0, 2.0, 4.0), edge_weight: float = 0.5):
+        self.scales = tuple(float(s) for s in scales)
+        self.edge_weight = float(edge_weight)
+        lab = srgb_to_oklab(target.float()).permute(2, 0, 1)
+        self.target = [_gauss(lab, s) for s in self.scales]
+        self.target_edges = _grads(_gauss(lab[:1], 1.0))
+
+    def __call__(self, image: torch.Tensor) -> torch.Tensor:
+        lab = srgb_to_oklab(image).permute(2, 0, 1)
+        loss = sum(((_gauss(lab, s) - t) ** 2).mean() for s, t in zip(self.scales, self.target, strict=True))
+        loss = loss / len(self.scales)
+        if self.edge_weight > 0:
+            gx, gy = _grads(_gauss(lab[:1], 1.0))
+            tx, ty = self.target_edges
+            loss = loss + self.edge_weight * (((gx - tx) ** 2).mean() + ((gy - ty) ** 2).mean())
+        return loss

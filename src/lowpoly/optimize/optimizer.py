@@ -1,0 +1,277 @@
+"""The ALPS optimization loop (Sec. 3.3–3.4): gradient steps on vertex positions and the color field under a
+guidance loss and the regularizers of Eq. 5, every step made safe by the no-inversion line search, with
+fine-to-coarse edge-collapse simplification every few steps down to exactly F faces.
+
+Positions live in the working image's pixels; the loss is computed on a render at a reduced resolution
+(`render_size` on the longer side), which keeps a step cheap. Border vertices slide on their sides and corners
+stay (a projection after every step, on top of the paper's soft border term); locked vertices never move.
+
+Examples
+--------
+>>> import numpy as np, torch
+>>> from lowpoly.mesh import Mesh
+>>> from lowpoly.optimize.color_field import ColorField
+>>> from lowpoly.optimize.guidance import ImageGuidance
+>>> from lowpoly.optimize.modes import grid_mesh
+>>> m = grid_mesh(32, 32, 32)
+>>> pal = torch.tensor([[0.0, 0, 0], [1.0, 1, 1]])
+>>> target = torch.zeros(32, 32, 3); target[:, 16:] = 1
+>>> r = optimize(m, ImageGuidance(target), ColorField(pal), faces=32, steps=5, render_size=32)
+>>> r.mesh.n_faces, r.mesh.is_valid()
+(32, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from .. import geometry
+from ..errors import MeshError
+from ..mesh import Mesh
+from .color_field import ColorField
+from .guidance import Guidance
+from .line_search import safe_step
+from .raster import rasterize
+from .regularizers import border_loss, fairness_loss
+
+
+@dataclass
+class Weights:
+    """Loss weights of Eq. 5 (the guidance has weight 1)."""
+
+    fairness: float = 0.02
+    border: float = 1.0
+    palette: float = 1e-4
+
+
+@dataclass
+class Result:
+    """The optimized mesh (softmax colors, argmax palette indices) and a log of the run."""
+
+    mesh: Mesh
+    softmax: np.ndarray
+    argmax: np.ndarray
+    history: list = field(default_factory=list)
+
+
+def schedule(start: int, end: int, steps: int, rounds: int, until: float = 0.6) -> dict[int, int]:
+    """{step: face count} of the fine-to-coarse schedule: `rounds` geometric reductions from `start` to
+    exactly `end` faces, spread evenly over the first `until` share of the steps."""
+    if start <= end or rounds < 1:
+        return {}
+    last = max(1, int(until * steps))
+    out = {}
+    for i in range(1, rounds + 1):
+        t = max(1, round(i * last / rounds)) - 1
+        out[t] = end if i == rounds else int(round(start * (end / start) ** (i / rounds)))
+    return out
+
+
+class _State:
+    """Torch tensors of the current topology (rebuilt after each simplification)."""
+
+    def __init__(self, mesh: Mesh, locked: np.ndarray | None, dev, mirror: bool):
+        self.mesh = mesh
+        self.dev = dev
+        self.V = torch.tensor(mesh.vertices, dtype=torch.float64, device=dev)
+        self.faces = torch.tensor(mesh.faces, dtype=torch.long, device=dev)
+        tol = 1e-9 * max(mesh.width, mesh.height)
+        sides = geometry.border_sides(mesh.vertices, mesh.width, mesh.height, tol)
+        self.sides = torch.tensor(sides, device=dev)
+        self.corner = torch.tensor(sides.sum(1) >= 2, device=dev)
+        self.locked = torch.zeros(len(mesh.vertices), dtype=torch.bool, device=dev)
+        if locked is not None:
+            self.locked |= torch.tensor(np.asarray(locked, bool), device=dev)
+        idx, ax, val = [], [], []
+        for k, (a, value) in enumerate(((0, 0.0), (1, 0.0), (0, mesh.width), (1, mesh.height))):
+            on = np.flatnonzero(sides[:, k])
+            idx.append(on)
+            ax.append(np.full(len(on), a))
+            val.append(np.full(len(on), value))
+        self.b_idx = torch.tensor(np.concatenate(idx), dtype=torch.long, device=dev)
+        self.b_ax = torch.tensor(np.concatenate(ax), dtype=torch.long, device=dev)
+        self.b_val = torch.tensor(np.concatenate(val), dtype=torch.float64, device=dev)
+        if mirror:  # render the mirror image too: vertices x → 2·w − x, faces reversed
+            n = len(self.V)
+            self.mirror_faces = torch.cat([self.faces, (self.faces + n)[:, [0, 2, 1]]])
+        else:
+            self.mirror_faces = None
+
+    @torch.no_grad()
+    def project(self, prev: torch.Tensor, new: torch.Tensor) -> torch.Tensor:
+        """Border vertices back on their sides, corners and locked vertices where they were, all inside."""
+        m = self.mesh
+        out = new.clone()
+        s = self.sides
+        out[s[:, 0], 0] = 0.0
+        out[s[:, 1], 1] = 0.0
+        out[s[:, 2], 0] = m.width
+        out[s[:, 3], 1] = m.height
+        out[:, 0] = out[:, 0].clamp(0.0, m.width)
+        out[:, 1] = out[:, 1].clamp(0.0, m.height)
+        hold = self.corner | self.locked
+        out[hold] = prev[hold]
+        return out
+
+
+def _render(state: _State, V: torch.Tensor, colors: torch.Tensor, scale: float, size: tuple[int, int]):
+    w, h = size
+    Vr = V * scale
+    if state.mirror_faces is None:
+        return rasterize(Vr, state.faces, colors, w, h)
+    mv = torch.stack([2 * state.mesh.width * scale - Vr[:, 0], Vr[:, 1]], 1)
+    return rasterize(torch.cat([Vr, mv]), state.mirror_faces, torch.cat([colors, colors]), w, h)
+
+
+def _barycenters(V: torch.Tensor, faces: torch.Tensor, domain: torch.Tensor) -> torch.Tensor:
+    return (V.index_select(0, faces.reshape(-1)).reshape(-1, 3, 2).mean(1) / domain).float()
+
+
+def optimize(
+    mesh: Mesh,
+    guidance: Guidance,
+    color_field: ColorField,
+    *,
+    faces: int,
+    steps: int = 300,
+    render_size: int = 256,
+    lr: float = 0.5,
+    field_lr: float = 0.003,
+    weights: Weights | None = None,
+    rounds: int = 6,
+    until: float = 0.6,
+    density: np.ndarray | None = None,
+    locked: np.ndarray | None = None,
+    mirror: bool = False,
+    fixed_topology: bool = False,
+    min_area: float = 1.0,
+    min_angle: float = 10.0,
+    simplify=None,
+    device: str | torch.device = "cpu",
+    progress: bool = False,
+) -> Result:
+    """Optimize `mesh` (and the color field) under `guidance` down to exactly `faces` faces.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Valid initial mesh over the working domain (the left half in `mirror` mode).
+    guidance : Guidance
+        ``loss(rendered (H, W, 3) tensor) -> scalar`` at the render resolution.
+    color_field : ColorField
+        Palette color field (already fitted to the target, Sec. 3.2); it is trained further here.
+    faces : int
+        Exact face count of the result (of the half mesh in `mirror` mode).
+    steps : int
+        Gradient steps.
+    render_size : int
+        Longer side of the render the loss sees (of the full mirrored image in `mirror` mode).
+    lr, field_lr : float
+        Adam step sizes for the positions (working pixels) and the field.
+    weights : Weights
+        λ_fairness, λ_border, λ_palette of Eq. 5.
+    rounds, until : int, float
+        Simplification rounds and the share of the steps over which they are spread (Sec. 3.4).
+    density : (H, W) array, optional
+        Per-vertex quadric scaling for the simplifier (Sec. 3.4), sampled at the vertices.
+    locked : (V,) bool array, optional
+        Vertices that never move (circle mode); the simplifier keeps them too.
+    mirror : bool
+        The mesh is the left half of a vertically symmetric result (Sec. 4.3).
+    fixed_topology : bool
+        Never simplify (grid and circle modes); `mesh` must then have `faces` faces.
+    min_area, min_angle : float
+        Line-search thresholds (px² of the working image, degrees; Sec. 3.3).
+    simplify : callable, optional
+        ``simplify(mesh, faces, ...) -> Mesh`` (default `lowpoly.simplify.simplify`).
+    device : str or torch.device
+        'cpu' or 'cuda'.
+    progress : bool
+        Show a tqdm bar with the loss and the face count.
+    """
+    weights = weights or Weights()
+    dev = torch.device(device)
+    color_field = color_field.to(dev)
+    plan = {} if fixed_topology else schedule(mesh.n_faces, faces, steps, rounds, until)
+    if (fixed_topology or not plan) and mesh.n_faces != faces:
+        raise ValueError(f"the mesh has {mesh.n_faces} faces but {faces} are asked for and it cannot be "
+                         "simplified (fixed topology or more faces asked than it has)")
+    if plan and simplify is None:
+        from ..simplify import simplify  # noqa: PLC0415  (the simplifier is an optional stage)
+    full_w = mesh.width * (2 if mirror else 1)
+    scale = render_size / max(full_w, mesh.height)
+    size = (max(2, int(round(full_w * scale))), max(2, int(round(mesh.height * scale))))
+    domain = torch.tensor([full_w, mesh.height], dtype=torch.float64, device=dev)
+    min_ang = math.radians(min_angle)
+
+    state = _State(mesh, locked, dev, mirror)
+    Vp = torch.nn.Parameter(state.V.clone())
+    opt_v = torch.optim.Adam([Vp], lr=lr)
+    opt_f = torch.optim.Adam(color_field.parameters(), lr=field_lr)
+    history = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=steps, desc="alps", unit="step", leave=False)
+    for step in range(steps):
+        if step in plan:
+            with torch.no_grad():
+                cols = color_field.colors(_barycenters(Vp.detach(), state.faces, domain)).double().cpu().numpy()
+            cur = state.mesh.replace(vertices=Vp.detach().cpu().numpy(), colors=np.clip(cols, 0, 1))
+            vlocked = None if locked is None else state.locked.cpu().numpy()
+            wts = None
+            if density is not None:
+                dh, dw = density.shape
+                vv = cur.vertices
+                xi = np.clip((vv[:, 0] / cur.width * dw).astype(int), 0, dw - 1)
+                yi = np.clip((vv[:, 1] / cur.height * dh).astype(int), 0, dh - 1)
+                wts = density[yi, xi]
+            new = simplify(cur, plan[step], weights=wts, locked=vlocked, safe=True, min_area=min_area,
+                           min_angle=min_angle)
+            if new.n_faces != plan[step]:
+                raise MeshError([f"the simplifier made {new.n_faces} faces, {plan[step]} were asked for"])
+            if locked is not None:
+                locked = _carry_locked(cur, vlocked, new)
+            state = _State(new, locked, dev, mirror)
+            Vp = torch.nn.Parameter(state.V.clone())
+            opt_v = torch.optim.Adam([Vp], lr=lr)
+        colors = color_field.colors(_barycenters(Vp, state.faces, domain)).to(torch.float64)
+        img = _render(state, Vp, colors, scale, size)
+        g = guidance(img.float())
+        loss = (g + weights.fairness * fairness_loss(Vp, state.faces)
+                + weights.border * border_loss(Vp, state.b_idx, state.b_ax, state.b_val)
+                + weights.palette * color_field.palette_loss())
+        opt_v.zero_grad()
+        opt_f.zero_grad()
+        loss.backward()
+        prev = Vp.detach().clone()
+        opt_v.step()
+        opt_f.step()
+        with torch.no_grad():
+            proposal = state.project(prev, Vp.detach())
+            Vp.copy_(safe_step(prev, proposal, state.faces, min_area, min_ang))
+        history.append((float(g.detach()), state.mesh.n_faces))
+        if bar is not None:
+            bar.set_postfix(loss=f"{history[-1][0]:.4g}", faces=state.mesh.n_faces * (2 if mirror else 1))
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    with torch.no_grad():
+        bc = _barycenters(Vp.detach(), state.faces, domain)
+        soft = np.clip(color_field.colors(bc).double().cpu().numpy(), 0, 1)
+        idx = color_field.argmax(bc).cpu().numpy()
+    out = state.mesh.replace(vertices=Vp.detach().cpu().numpy(), colors=soft, palette_index=None)
+    return Result(out, soft, idx, history)
+
+
+def _carry_locked(old: Mesh, locked: np.ndarray, new: Mesh) -> np.ndarray:
+    """Locked flags on the simplified mesh: a new vertex is locked where it sits on a locked old vertex."""
+    from scipy.spatial import cKDTree
+
+    d, j = cKDTree(old.vertices).query(new.vertices)
+    return (d < 1e-9) & locked[j]
