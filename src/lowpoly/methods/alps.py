@@ -78,6 +78,7 @@ def alps(
     guidance=None,
     simplify=None,
     cpu_threads: int | None = 1,
+    callback=None,
 ) -> Mesh:
     """An ALPS low-poly mesh of exactly `faces` faces over `image` (float sRGB, H×W×3).
 
@@ -98,13 +99,13 @@ def alps(
         torch.set_num_threads(int(cpu_threads))
     try:
         return _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, grid, circle, density,
-                     gamma, ratio, render_size, fairness, min_angle, device, guidance, simplify)
+                     gamma, ratio, render_size, fairness, min_angle, device, guidance, simplify, callback)
     finally:
         torch.set_num_threads(threads)
 
 
 def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, grid, circle, density, gamma,
-          ratio, render_size, fairness, min_angle, device, guidance, simplify):
+          ratio, render_size, fairness, min_angle, device, guidance, simplify, callback):
     import torch
 
     from ..optimize.color_field import ColorField, fit_field
@@ -156,15 +157,19 @@ def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, g
     min_area = max(0.5, 1.0 * (max(wid, hgt) / 512.0) ** 2)  # ≥ 1 px² at 512 px, never under 0.5 px²
     res = optimize(mesh, guide, field, faces=target_faces, steps=steps, render_size=render_size, weights=w,
                    density=dens_opt, locked=locked, mirror=symmetry, fixed_topology=fixed or not coarse,
-                   min_area=min_area, min_angle=min_angle, simplify=simplifier, device=device, progress=progress)
+                   min_area=min_area, min_angle=min_angle, simplify=simplifier, device=device, progress=progress,
+                   callback=callback)
     idx = res.argmax
     cols = pal.colors[idx] if colors == "argmax" else res.softmax
     out = res.mesh.replace(colors=cols, palette=pal if palette is not None else None,
                            palette_index=idx if palette is not None else None)
     if symmetry:
         out = mirror(out)
+    # final check: valid, and no sliver under the area floor (a MeshError is a bug, never a warning)
     out.validate(min_area=0.5 * min_area)
-    out.meta["alps"] = {"steps": steps, "loss": res.history[-1][0] if res.history else None}
+    sharp = int((np.degrees(out.angles.min(axis=1)) < min_angle - 1e-6).sum())
+    out.meta["alps"] = {"steps": steps, "loss": res.history[-1][0] if res.history else None,
+                        "faces_under_min_angle": sharp, "min_angle": min_angle}
     return out
 
 

@@ -2,7 +2,7 @@
 
 ALPS (Sec. 3.3) steers with score distillation; the default here is `ImageGuidance`, a perceptual
 image-space loss against the input (the palette-mapped input when a palette is given): Oklab error at
-several blur scales — coarse scales reward getting regions right rather than copying pixels — plus an edge
+several blur scales (a box pyramid) — coarse scales reward getting regions right rather than copying pixels — plus an edge
 term matching Oklab lightness gradients, which pulls mesh edges onto image edges. Any callable with the
 `Guidance` signature plugs in (score distillation is one).
 
@@ -45,19 +45,11 @@ def srgb_to_oklab(rgb: torch.Tensor) -> torch.Tensor:
     return lms @ _M2.to(rgb).T
 
 
-def _gauss(img: torch.Tensor, sigma: float) -> torch.Tensor:
-    """Separable Gaussian blur of a (C, H, W) tensor (reflect padding)."""
-    if sigma <= 0:
+def _pool(img: torch.Tensor, k: int) -> torch.Tensor:
+    """(C, H, W) → area average over k×k blocks (the blur of one pyramid level; cheap to differentiate)."""
+    if k <= 1:
         return img
-    r = max(1, int(3 * sigma))
-    x = torch.arange(-r, r + 1, dtype=img.dtype, device=img.device)
-    k = torch.exp(-0.5 * (x / sigma) ** 2)
-    k = k / k.sum()
-    C = img.shape[0]
-    a = img[None]
-    a = F.conv2d(F.pad(a, (r, r, 0, 0), mode="reflect"), k.view(1, 1, 1, -1).expand(C, 1, 1, -1), groups=C)
-    a = F.conv2d(F.pad(a, (0, 0, r, r), mode="reflect"), k.view(1, 1, -1, 1).expand(C, 1, -1, 1), groups=C)
-    return a[0]
+    return F.avg_pool2d(img[None], k, k, ceil_mode=True, count_include_pad=False)[0]
 
 
 def _grads(L: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -65,31 +57,35 @@ def _grads(L: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 class ImageGuidance:
-    """Perceptual loss against a target image: Σ_s ‖blur_s(Oklab(r)) − blur_s(Oklab(t))‖² + an edge term.
+    """Perceptual loss against a target image: mean_s ‖blur_s(Oklab(r)) − blur_s(Oklab(t))‖² + an edge term.
+
+    The blur scales are the levels of a box pyramid (k×k area averages), which cost far less than Gaussian
+    convolutions at the full render size and differentiate as cheaply.
 
     Parameters
     ----------
     target : (H, W, 3) tensor
         sRGB target at the render resolution.
-    scales : sequence of float
-        Gaussian σ in pixels of the render (0 = unblurred).
+    scales : sequence of int
+        Pyramid factors k (1 = unblurred).
     edge_weight : float
-        Weight of the Oklab-lightness gradient term (at σ = 1 px).
+        Weight of the Oklab-lightness gradient term, taken at the `edge_scale` level.
     """
 
-    def __init__(self, target: torch.Tensor, scales=(0.0, 1.0, 2.0, 4.0), edge_weight: float = 0.5):
-        self.scales = tuple(float(s) for s in scales)
+    def __init__(self, target: torch.Tensor, scales=(1, 2, 4, 8), edge_weight: float = 0.5, edge_scale: int = 2):
+        self.scales = tuple(int(s) for s in scales)
         self.edge_weight = float(edge_weight)
+        self.edge_scale = int(edge_scale)
         lab = srgb_to_oklab(target.float()).permute(2, 0, 1)
-        self.target = [_gauss(lab, s) for s in self.scales]
-        self.target_edges = _grads(_gauss(lab[:1], 1.0))
+        self.target = [_pool(lab, s) for s in self.scales]
+        self.target_edges = _grads(_pool(lab[:1], self.edge_scale))
 
     def __call__(self, image: torch.Tensor) -> torch.Tensor:
         lab = srgb_to_oklab(image).permute(2, 0, 1)
-        loss = sum(((_gauss(lab, s) - t) ** 2).mean() for s, t in zip(self.scales, self.target, strict=True))
+        loss = sum(((_pool(lab, s) - t) ** 2).mean() for s, t in zip(self.scales, self.target, strict=True))
         loss = loss / len(self.scales)
         if self.edge_weight > 0:
-            gx, gy = _grads(_gauss(lab[:1], 1.0))
+            gx, gy = _grads(_pool(lab[:1], self.edge_scale))
             tx, ty = self.target_edges
             loss = loss + self.edge_weight * (((gx - tx) ** 2).mean() + ((gy - ty) ** 2).mean())
         return loss

@@ -87,18 +87,25 @@ def grid_mesh(width: float, height: float, faces: int) -> Mesh:
 
 
 # -- circle ------------------------------------------------------------------------------------------------
+def ring_size(faces: int) -> int:
+    """Default number of ring vertices for `faces` faces (63 at 512)."""
+    return max(8, int(round(2.8 * np.sqrt(faces))))
+
+
 def circle_mesh(
     width: float,
     height: float,
     faces: int,
     rng: np.random.Generator,
     density: np.ndarray | None = None,
-    ring: int = 63,
+    ring: int | None = None,
     radius: float = 0.99,
 ) -> tuple[Mesh, np.ndarray]:
     """A mesh of exactly `faces` faces with a ring of `ring` fixed vertices on a circle of `radius` × the
     half-canvas, blue noise (uniform stippling) inside, and the corners outside; returns (mesh, locked),
-    locked being True for every vertex but the inside ones."""
+    locked being True for every vertex but the inside ones. The default ring has round(2.8·√faces)
+    vertices: 63 at 512 faces, as in ALPS' embroidery design."""
+    ring = ring_size(faces) if ring is None else int(ring)
     cx, cy = width / 2, height / 2
     r = radius * min(width, height) / 2
     rp = disk_points(cx, cy, r, ring)

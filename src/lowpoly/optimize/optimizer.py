@@ -120,7 +120,8 @@ class _State:
 
 def _render(state: _State, V: torch.Tensor, colors: torch.Tensor, scale: float, size: tuple[int, int]):
     w, h = size
-    Vr = V * scale
+    Vr = (V * scale).float()  # render in float32; the positions themselves stay float64 for exact checks
+    colors = colors.float()
     if state.mirror_faces is None:
         return rasterize(Vr, state.faces, colors, w, h)
     mv = torch.stack([2 * state.mesh.width * scale - Vr[:, 0], Vr[:, 1]], 1)
@@ -153,6 +154,7 @@ def optimize(
     simplify=None,
     device: str | torch.device = "cpu",
     progress: bool = False,
+    callback=None,
 ) -> Result:
     """Optimize `mesh` (and the color field) under `guidance` down to exactly `faces` faces.
 
@@ -192,6 +194,8 @@ def optimize(
         'cpu' or 'cuda'.
     progress : bool
         Show a tqdm bar with the loss and the face count.
+    callback : callable, optional
+        ``callback(step, mesh)`` after every step with the current (uncolored) mesh, e.g. to check it.
     """
     weights = weights or Weights()
     dev = torch.device(device)
@@ -231,18 +235,18 @@ def optimize(
                 xi = np.clip((vv[:, 0] / cur.width * dw).astype(int), 0, dw - 1)
                 yi = np.clip((vv[:, 1] / cur.height * dh).astype(int), 0, dh - 1)
                 wts = density[yi, xi]
-            new = simplify(cur, plan[step], weights=wts, locked=vlocked, safe=True, min_area=min_area,
-                           min_angle=min_angle)
+            new, vmap, _ = simplify(cur, plan[step], weights=wts, locked=vlocked, safe=True, min_area=min_area,
+                                    min_angle=min_angle, return_maps=True)
             if new.n_faces != plan[step]:
                 raise MeshError([f"the simplifier made {new.n_faces} faces, {plan[step]} were asked for"])
             if locked is not None:
-                locked = _carry_locked(cur, vlocked, new)
+                locked = vlocked[vmap]
             state = _State(new, locked, dev, mirror)
             Vp = torch.nn.Parameter(state.V.clone())
             opt_v = torch.optim.Adam([Vp], lr=lr)
-        colors = color_field.colors(_barycenters(Vp, state.faces, domain)).to(torch.float64)
+        colors = color_field.colors(_barycenters(Vp, state.faces, domain))
         img = _render(state, Vp, colors, scale, size)
-        g = guidance(img.float())
+        g = guidance(img)
         loss = (g + weights.fairness * fairness_loss(Vp, state.faces)
                 + weights.border * border_loss(Vp, state.b_idx, state.b_ax, state.b_val)
                 + weights.palette * color_field.palette_loss())
@@ -256,6 +260,8 @@ def optimize(
             proposal = state.project(prev, Vp.detach())
             Vp.copy_(safe_step(prev, proposal, state.faces, min_area, min_ang))
         history.append((float(g.detach()), state.mesh.n_faces))
+        if callback is not None:
+            callback(step, state.mesh.replace(vertices=Vp.detach().cpu().numpy()))
         if bar is not None:
             bar.set_postfix(loss=f"{history[-1][0]:.4g}", faces=state.mesh.n_faces * (2 if mirror else 1))
             bar.update(1)
@@ -268,10 +274,3 @@ def optimize(
     out = state.mesh.replace(vertices=Vp.detach().cpu().numpy(), colors=soft, palette_index=None)
     return Result(out, soft, idx, history)
 
-
-def _carry_locked(old: Mesh, locked: np.ndarray, new: Mesh) -> np.ndarray:
-    """Locked flags on the simplified mesh: a new vertex is locked where it sits on a locked old vertex."""
-    from scipy.spatial import cKDTree
-
-    d, j = cKDTree(old.vertices).query(new.vertices)
-    return (d < 1e-9) & locked[j]

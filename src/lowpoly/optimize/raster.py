@@ -37,24 +37,24 @@ def _edge_lines(tri: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 @torch.no_grad()
-def _pairs(tri: torch.Tensor, width: int, height: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """(face index, pixel index) of every pixel centre in each face's bounding box padded by one pixel."""
+def _pairs(tri: torch.Tensor, width: int, height: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(face, pixel x, pixel y) of every pixel whose centre lies within half a pixel of a face's bounding box
+    (a centre further out has d <= -0.5 and no coverage)."""
     dev = tri.device
     lo = tri.min(dim=1).values
     hi = tri.max(dim=1).values
-    x0 = (lo[:, 0] - 1.0).floor().clamp(0, width - 1).long()
-    x1 = (hi[:, 0] + 0.5).floor().clamp(0, width - 1).long()
-    y0 = (lo[:, 1] - 1.0).floor().clamp(0, height - 1).long()
-    y1 = (hi[:, 1] + 0.5).floor().clamp(0, height - 1).long()
+    x0 = (lo[:, 0] - 1.0).ceil().clamp(0, width - 1).long()
+    x1 = hi[:, 0].floor().clamp(0, width - 1).long()
+    y0 = (lo[:, 1] - 1.0).ceil().clamp(0, height - 1).long()
+    y1 = hi[:, 1].floor().clamp(0, height - 1).long()
     bw = x1 - x0 + 1
     count = bw * (y1 - y0 + 1)
     fid = torch.repeat_interleave(torch.arange(len(tri), device=dev), count)
     start = torch.cumsum(count, 0) - count
     local = torch.arange(int(count.sum()), device=dev) - start[fid]
     w = bw[fid]
-    px = x0[fid] + local % w
-    py = y0[fid] + torch.div(local, w, rounding_mode="floor")
-    return fid, py * width + px
+    row = torch.div(local, w, rounding_mode="floor")
+    return fid, x0[fid] + (local - row * w), y0[fid] + row
 
 
 def rasterize(
@@ -81,30 +81,37 @@ def rasterize(
         Value of pixels no face covers.
     """
     dev = vertices.device
+    dt = vertices.dtype
     tri = vertices.index_select(0, faces.reshape(-1)).reshape(-1, 3, 2)
     n, o = _edge_lines(tri)
-    fid, pix = _pairs(tri.detach(), width, height)
-    centres = torch.stack([(pix % width).to(vertices.dtype) + 0.5, (pix // width).to(vertices.dtype) + 0.5], 1)
+    coef = torch.cat([n.reshape(-1, 6), o], dim=1)  # per face: n0x n0y n1x n1y n2x n2y o0 o1 o2
+    fid, px, py = _pairs(tri.detach(), width, height)
+    cx = px.to(dt) + 0.5
+    cy = py.to(dt) + 0.5
+    pix = py * width + px
     with torch.no_grad():
-        d = ((n.detach()[fid] * centres[:, None, :]).sum(-1) - o.detach()[fid]).min(dim=1).values
+        c = coef.detach()[fid]
+        d = torch.minimum(torch.minimum(c[:, 0] * cx + c[:, 1] * cy - c[:, 6], c[:, 2] * cx + c[:, 3] * cy - c[:, 7]),
+                          c[:, 4] * cx + c[:, 5] * cy - c[:, 8])
     inner = d >= 0.5
     band = (d > -0.5) & ~inner
-    # band pairs: distances recomputed with autograd so positions get gradients
+    # band pairs: distances recomputed with autograd so positions get gradients; index_select rather than
+    # fancy indexing, since its backward is a fast index_add instead of an accumulating index_put
     bf, bp = fid[band], pix[band]
-    # index_select, not fancy indexing: its backward is a fast index_add rather than an accumulating index_put
-    nb = n.reshape(-1, 6).index_select(0, bf).reshape(-1, 3, 2)
-    ob = o.index_select(0, bf)
-    db = ((nb * centres[band][:, None, :]).sum(-1) - ob).min(dim=1).values
-    cov = (0.5 + db).clamp(0.0, 1.0)
+    bx, by = cx[band], cy[band]
+    cb = coef.index_select(0, bf)
+    db = torch.minimum(torch.minimum(cb[:, 0] * bx + cb[:, 1] * by - cb[:, 6], cb[:, 2] * bx + cb[:, 3] * by - cb[:, 7]),
+                       cb[:, 4] * bx + cb[:, 5] * by - cb[:, 8])
+    cov = (0.5 + db).clamp(0.0, 1.0).to(colors.dtype)
     inf, inp = fid[inner], pix[inner]
     npx = width * height
     C = colors.shape[1]
     total = torch.zeros(npx, device=dev, dtype=colors.dtype)
     total = total.index_add(0, inp, torch.ones(len(inp), device=dev, dtype=colors.dtype))
-    total = total.index_add(0, bp, cov.to(colors.dtype))
+    total = total.index_add(0, bp, cov)
     acc = torch.zeros(npx, C, device=dev, dtype=colors.dtype)
     acc = acc.index_add(0, inp, colors.index_select(0, inf))
-    acc = acc.index_add(0, bp, cov[:, None].to(colors.dtype) * colors.index_select(0, bf))
+    acc = acc.index_add(0, bp, cov[:, None] * colors.index_select(0, bf))
     covered = total > 1e-6
     out = torch.where(covered[:, None], acc / total.clamp_min(1e-6)[:, None],
                       torch.full_like(acc, float(background)))
