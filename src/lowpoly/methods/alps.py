@@ -64,13 +64,13 @@ def alps(
     colors: str = "argmax",
     rng: np.random.Generator | None = None,
     progress: bool = False,
-    steps: int = 300,
+    steps: int = 250,
     symmetry: bool = False,
     grid: bool = False,
     circle: bool = False,
     density=None,
     gamma: float = 1.0,
-    ratio: float = 4.0,
+    ratio: float = 3.0,
     render_size: int = 256,
     fairness: float | None = None,
     min_angle: float = 10.0,
@@ -79,13 +79,15 @@ def alps(
     simplify=None,
     cpu_threads: int | None = 1,
     callback=None,
+    both: bool = False,
 ) -> Mesh:
     """An ALPS low-poly mesh of exactly `faces` faces over `image` (float sRGB, H×W×3).
 
     `guidance` replaces the default `ImageGuidance` (any ``loss(rendered) -> scalar``); `simplify` the
     default `lowpoly.simplify.simplify`. See the module docstring for the modes. `cpu_threads` bounds
     torch's CPU threads during the run (1 by default: the steps are small, and on a shared CPU more threads
-    spin against other processes; None keeps torch's setting)."""
+    spin against other processes; None keeps torch's setting). With `both` the result is a dict of the
+    'softmax' and 'argmax' meshes of the same run (Sec. 3.2)."""
     import torch
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
@@ -98,10 +100,13 @@ def alps(
     if cpu_threads:
         torch.set_num_threads(int(cpu_threads))
     try:
-        return _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, grid, circle, density,
+        outs = _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, grid, circle, density,
                      gamma, ratio, render_size, fairness, min_angle, device, guidance, simplify, callback)
     finally:
         torch.set_num_threads(threads)
+    if both:
+        return outs
+    return outs["argmax" if colors == "argmax" else "softmax"]
 
 
 def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, grid, circle, density, gamma,
@@ -159,25 +164,28 @@ def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, g
                    density=dens_opt, locked=locked, mirror=symmetry, fixed_topology=fixed or not coarse,
                    min_area=min_area, min_angle=min_angle, simplify=simplifier, device=device, progress=progress,
                    callback=callback)
-    idx = res.argmax
-    cols = pal.colors[idx] if colors == "argmax" else res.softmax
-    out = res.mesh.replace(colors=cols, palette=pal if palette is not None else None,
-                           palette_index=idx if palette is not None else None)
-    if symmetry:
-        out = mirror(out)
-    # final check: valid, and no sliver under the area floor (a MeshError is a bug, never a warning)
-    out.validate(min_area=0.5 * min_area)
-    sharp = int((np.degrees(out.angles.min(axis=1)) < min_angle - 1e-6).sum())
-    out.meta["alps"] = {"steps": steps, "loss": res.history[-1][0] if res.history else None,
-                        "faces_under_min_angle": sharp, "min_angle": min_angle}
-    return out
+    outs = {}
+    keep = palette is not None
+    for mode in ("softmax", "argmax"):
+        idx = res.argmax
+        cols = pal.colors[idx] if mode == "argmax" else res.softmax
+        out = res.mesh.replace(colors=cols, palette=pal if keep else None, palette_index=idx if keep else None)
+        if symmetry:
+            out = mirror(out)
+        # final check: valid, and no sliver under the area floor (a MeshError is a bug, never a warning)
+        out.validate(min_area=0.5 * min_area)
+        sharp = int((np.degrees(out.angles.min(axis=1)) < min_angle - 1e-6).sum())
+        out.meta["alps"] = {"steps": steps, "loss": res.history[-1][0] if res.history else None,
+                            "faces_under_min_angle": sharp, "min_angle": min_angle}
+        outs[mode] = out
+    return outs
 
 
 @register(
     "alps",
     "ALPS optimizer: stippled Delaunay, color field, safe gradient steps, fine-to-coarse simplification",
     options=(
-        Option("--steps", "steps", int, 300, "optimization steps"),
+        Option("--steps", "steps", int, 250, "optimization steps"),
         Option("--symmetry", "symmetry", None, False, "exact vertical mirror symmetry", action="store_true"),
         Option("--grid", "grid", None, False, "Eulerian grid, fixed topology (needs an even --faces)",
                action="store_true"),

@@ -33,6 +33,7 @@ from .. import geometry
 from ..errors import MeshError
 from ..mesh import Mesh
 from .color_field import ColorField
+from .flips import delaunay_flips
 from .guidance import Guidance
 from .line_search import safe_step
 from .raster import rasterize
@@ -152,6 +153,7 @@ def optimize(
     min_area: float = 1.0,
     min_angle: float = 10.0,
     simplify=None,
+    flips: bool = True,
     device: str | torch.device = "cpu",
     progress: bool = False,
     callback=None,
@@ -190,6 +192,8 @@ def optimize(
         Line-search thresholds (px² of the working image, degrees; Sec. 3.3).
     simplify : callable, optional
         ``simplify(mesh, faces, ...) -> Mesh`` (default `lowpoly.simplify.simplify`).
+    flips : bool
+        Delaunay edge flips after each simplification round (`lowpoly.optimize.flips`; beyond the paper).
     device : str or torch.device
         'cpu' or 'cuda'.
     progress : bool
@@ -239,6 +243,8 @@ def optimize(
                                     min_angle=min_angle, return_maps=True)
             if new.n_faces != plan[step]:
                 raise MeshError([f"the simplifier made {new.n_faces} faces, {plan[step]} were asked for"])
+            if flips:
+                new = new.replace(faces=delaunay_flips(new.vertices, new.faces, min_area)).validate()
             if locked is not None:
                 locked = vlocked[vmap]
             state = _State(new, locked, dev, mirror)
