@@ -74,34 +74,45 @@ def run(quick: bool = False) -> str:
                 rows_all["alps"].append(qx)
                 row["alps"] = qx["psnr"]
             per_image.append(row)
-    label = {"ours_argmax": "ours (argmax)", "ours_softmax": "ours (softmax)", "alps": "ALPS' own SVGs (softmax)"}
+    label = {
+        "ours_argmax": "ours (argmax)",
+        "ours_softmax": "ours (softmax)",
+        "alps": "ALPS' own SVGs (softmax)",
+    }
     rows = []
     for k, qs in rows_all.items():
         if not qs:
             continue
-        rows.append([
-            label.get(k, k), len(qs),
-            f"{min(q['faces'] for q in qs)}–{max(q['faces'] for q in qs)}",
-            float(np.mean([q["fairness"] for q in qs])),
-            float(np.mean([q["sa10"] for q in qs])),
-            int(sum(q["tiny"] for q in qs)),
-            int(sum(q["overlaps"] for q in qs)),
-            float(np.mean([q["psnr"] for q in qs])),
-        ])
+        rows.append(
+            [
+                label.get(k, k),
+                len(qs),
+                f"{min(q['faces'] for q in qs)}–{max(q['faces'] for q in qs)}",
+                float(np.mean([q["fairness"] for q in qs])),
+                float(np.mean([q["sa10"] for q in qs])),
+                int(sum(q["tiny"] for q in qs)),
+                int(sum(q["overlaps"] for q in qs)),
+                float(np.mean([q["psnr"] for q in qs])),
+            ]
+        )
     all_t = [t for ts in times.values() for t in ts]
     med = statistics.median(all_t)
     load_avg = os.getloadavg()[0]
     out = [
         "## ALPS optimizer (`alps`) vs ALPS' results and baselines, F = 512",
         "",
-        f"{len(names)} images × {len(pals)} palettes; 512×512 inputs, render for the loss at 256², 250 steps, "
+        f"{len(names)} images × {len(pals)} palettes; 512×512 inputs, loss on a 256² render, 250 steps, "
         f"1 torch CPU thread. PSNR (dB) against the palette-mapped input.",
         "",
-        table(["result", "n", "faces", "fairness", "SA<10° %", "faces < 0.5 px²", "overlapping faces",
-               "PSNR"], rows),
+        table(
+            ["result", "n", "faces", "fairness", "SA<10° %", "faces < 0.5 px²", "overlapping faces", "PSNR"],
+            rows,
+        ),
         "",
-        table(["time per image (s)", "median", "min", "max", "peak memory (MB)", "load average (1 min)"],
-              [["ours", med, min(all_t), max(all_t), _peak_mb(), load_avg]]),
+        table(
+            ["time per image (s)", "median", "min", "max", "peak memory (MB)", "load average (1 min)"],
+            [["ours", med, min(all_t), max(all_t), _peak_mb(), load_avg]],
+        ),
         "",
     ]
     if quick or len(per_image) <= 16:

@@ -21,7 +21,7 @@ PAL = parse_palette("slowly")
 def _image(size=64, seed=0):
     yy, xx = np.mgrid[0:size, 0:size] / size
     img = np.zeros((size, size, 3), np.float32)
-    img[..., 0] = (np.hypot(xx - 0.4, yy - 0.5) < 0.25)  # a red disk left of centre
+    img[..., 0] = np.hypot(xx - 0.4, yy - 0.5) < 0.25  # a red disk left of centre
     img[..., 2] = yy
     img += 0.05 * np.random.default_rng(seed).random(img.shape).astype(np.float32)
     return np.clip(img, 0, 1)
@@ -60,8 +60,15 @@ def test_adversarial_guidance_never_breaks_the_mesh():
     def check(step, mesh):
         mesh.validate(min_area=0.49)
 
-    m = alps(_image(), 50, palette=PAL, steps=20, rng=np.random.default_rng(2), guidance=_Adversary(),
-             callback=check)
+    m = alps(
+        _image(),
+        50,
+        palette=PAL,
+        steps=20,
+        rng=np.random.default_rng(2),
+        guidance=_Adversary(),
+        callback=check,
+    )
     assert m.n_faces == 50 and m.is_valid()
 
 
@@ -108,8 +115,9 @@ def test_circle_ring_stays_fixed():
     r = np.hypot(m.vertices[:, 0] - 32, m.vertices[:, 1] - 32)
     ring = np.isclose(r, 0.99 * 32, atol=1e-12)
     assert int(ring.sum()) == ring_size(200) == 40
-    assert {tuple(p) for p in m.vertices[ring].tolist()} == {tuple(p) for p in m0.vertices[locked].tolist()
-                                                               if abs(np.hypot(p[0] - 32, p[1] - 32) - 31.68) < 1e-9}
+    assert {tuple(p) for p in m.vertices[ring].tolist()} == {
+        tuple(p) for p in m0.vertices[locked].tolist() if abs(np.hypot(p[0] - 32, p[1] - 32) - 31.68) < 1e-9
+    }
 
 
 def test_density_map_and_bad_options(tmp_path):
@@ -138,16 +146,55 @@ def test_cli(tmp_path):
     import os
 
     env = {**os.environ, "PYTHONPATH": "src"}
-    r = subprocess.run([sys.executable, "-m", "lowpoly", "stylize", str(img), "-o", str(out), "--method", "alps",
-                        "--faces", "40", "--steps", "4", "--palette", "slowly", "-q"], capture_output=True, text=True,
-                       env=env)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lowpoly",
+            "stylize",
+            str(img),
+            "-o",
+            str(out),
+            "--method",
+            "alps",
+            "--faces",
+            "40",
+            "--steps",
+            "4",
+            "--palette",
+            "slowly",
+            "-q",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert r.returncode == 0, r.stderr
     from lowpoly.export.svg import load
 
     assert load(out).n_faces == 40
-    r = subprocess.run([sys.executable, "-m", "lowpoly", "stylize", str(img), "-o", str(tmp_path / "x.svg"),
-                        "--method", "alps", "--faces", "41", "--steps", "2", "--symmetry", "-q"],
-                       capture_output=True, text=True, env=env)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lowpoly",
+            "stylize",
+            str(img),
+            "-o",
+            str(tmp_path / "x.svg"),
+            "--method",
+            "alps",
+            "--faces",
+            "41",
+            "--steps",
+            "2",
+            "--symmetry",
+            "-q",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert r.returncode == 2 and "even" in r.stderr and not (tmp_path / "x.svg").exists()
 
 

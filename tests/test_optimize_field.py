@@ -3,9 +3,9 @@
 import numpy as np
 import torch
 
+from lowpoly.color.space import srgb_to_oklab as np_oklab
 from lowpoly.optimize.color_field import ColorField, fit_field
 from lowpoly.optimize.guidance import ImageGuidance, srgb_to_oklab
-from lowpoly.color.space import srgb_to_oklab as np_oklab
 
 PAL = torch.tensor([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0, 1.0]])
 

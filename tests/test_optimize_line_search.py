@@ -46,8 +46,12 @@ def test_a_single_inverting_vertex_is_held_and_the_rest_move():
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 10_000), scale=st.floats(0.1, 50.0), min_area=st.floats(0.0, 2.0),
-       min_angle=st.floats(0.0, 20.0))
+@given(
+    seed=st.integers(0, 10_000),
+    scale=st.floats(0.1, 50.0),
+    min_area=st.floats(0.0, 2.0),
+    min_angle=st.floats(0.0, 20.0),
+)
 def test_random_adversarial_steps_keep_the_mesh_valid(seed, scale, min_area, min_angle):
     m = _mesh(seed % 7)
     f = torch.tensor(m.faces)

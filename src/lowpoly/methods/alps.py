@@ -31,8 +31,9 @@ from ..triangulate import delaunay
 from .registry import Option, register
 
 
-def initial_mesh(width: int, height: int, faces: int, density: np.ndarray, rng: np.random.Generator,
-                 iterations: int = 20) -> Mesh:
+def initial_mesh(
+    width: int, height: int, faces: int, density: np.ndarray, rng: np.random.Generator, iterations: int = 20
+) -> Mesh:
     """Sec. 3.1: stippled interior points, evenly spaced border points, Delaunay; exactly `faces` faces."""
     h = border_count(width, height, faces)
     n_in = (faces - h + 2) // 2
@@ -100,8 +101,29 @@ def alps(
     if cpu_threads:
         torch.set_num_threads(int(cpu_threads))
     try:
-        outs = _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, grid, circle, density,
-                     gamma, ratio, render_size, fairness, min_angle, device, guidance, simplify, callback)
+        outs = _alps(
+            image,
+            faces,
+            palette,
+            colors,
+            rng,
+            seed,
+            progress,
+            steps,
+            symmetry,
+            grid,
+            circle,
+            density,
+            gamma,
+            ratio,
+            render_size,
+            fairness,
+            min_angle,
+            device,
+            guidance,
+            simplify,
+            callback,
+        )
     finally:
         torch.set_num_threads(threads)
     if both:
@@ -109,8 +131,29 @@ def alps(
     return outs["argmax" if colors == "argmax" else "softmax"]
 
 
-def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, grid, circle, density, gamma,
-          ratio, render_size, fairness, min_angle, device, guidance, simplify, callback):
+def _alps(
+    image,
+    faces,
+    palette,
+    colors,
+    rng,
+    seed,
+    progress,
+    steps,
+    symmetry,
+    grid,
+    circle,
+    density,
+    gamma,
+    ratio,
+    render_size,
+    fairness,
+    min_angle,
+    device,
+    guidance,
+    simplify,
+    callback,
+):
     import torch
 
     from ..optimize.color_field import ColorField, fit_field
@@ -127,8 +170,9 @@ def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, g
     rw, rh = max(2, int(round(wid * s))), max(2, int(round(hgt * s)))
     target_np = resize(pal.map_image(image, "soft"), rw, rh)
     target = torch.tensor(target_np, dtype=torch.float32, device=device)
-    field = fit_field(ColorField(torch.tensor(pal.colors, dtype=torch.float32), seed=seed).to(device), target,
-                      seed=seed)
+    field = fit_field(
+        ColorField(torch.tensor(pal.colors, dtype=torch.float32), seed=seed).to(device), target, seed=seed
+    )
     guide = guidance if guidance is not None else ImageGuidance(target)
     w = Weights() if fairness is None else Weights(fairness=fairness)
     locked = None
@@ -142,7 +186,9 @@ def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, g
     coarse = simplifier is not None
     if symmetry:
         if faces % 2:
-            raise InputError(f"--symmetry needs an even face count (each face has a mirror twin), got {faces}")
+            raise InputError(
+                f"--symmetry needs an even face count (each face has a mirror twin), got {faces}"
+            )
         half_w = wid / 2.0
         dsym = 0.5 * (dens + dens[:, ::-1])[:, : max(2, wid // 2)]
         target_faces = faces // 2
@@ -160,23 +206,44 @@ def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, g
         mesh = initial_mesh(wid, hgt, start, dens, rng)
         dens_opt = dens
     min_area = max(0.5, 1.0 * (max(wid, hgt) / 512.0) ** 2)  # ≥ 1 px² at 512 px, never under 0.5 px²
-    res = optimize(mesh, guide, field, faces=target_faces, steps=steps, render_size=render_size, weights=w,
-                   density=dens_opt, locked=locked, mirror=symmetry, fixed_topology=fixed or not coarse,
-                   min_area=min_area, min_angle=min_angle, simplify=simplifier, device=device, progress=progress,
-                   callback=callback)
+    res = optimize(
+        mesh,
+        guide,
+        field,
+        faces=target_faces,
+        steps=steps,
+        render_size=render_size,
+        weights=w,
+        density=dens_opt,
+        locked=locked,
+        mirror=symmetry,
+        fixed_topology=fixed or not coarse,
+        min_area=min_area,
+        min_angle=min_angle,
+        simplify=simplifier,
+        device=device,
+        progress=progress,
+        callback=callback,
+    )
     outs = {}
     keep = palette is not None
     for mode in ("softmax", "argmax"):
         idx = res.argmax
         cols = pal.colors[idx] if mode == "argmax" else res.softmax
-        out = res.mesh.replace(colors=cols, palette=pal if keep else None, palette_index=idx if keep else None)
+        out = res.mesh.replace(
+            colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
+        )
         if symmetry:
             out = mirror(out)
         # final check: valid, and no sliver under the area floor (a MeshError is a bug, never a warning)
         out.validate(min_area=0.5 * min_area)
         sharp = int((np.degrees(out.angles.min(axis=1)) < min_angle - 1e-6).sum())
-        out.meta["alps"] = {"steps": steps, "loss": res.history[-1][0] if res.history else None,
-                            "faces_under_min_angle": sharp, "min_angle": min_angle}
+        out.meta["alps"] = {
+            "steps": steps,
+            "loss": res.history[-1][0] if res.history else None,
+            "faces_under_min_angle": sharp,
+            "min_angle": min_angle,
+        }
         outs[mode] = out
     return outs
 
@@ -187,12 +254,30 @@ def _alps(image, faces, palette, colors, rng, seed, progress, steps, symmetry, g
     options=(
         Option("--steps", "steps", int, 250, "optimization steps"),
         Option("--symmetry", "symmetry", None, False, "exact vertical mirror symmetry", action="store_true"),
-        Option("--grid", "grid", None, False, "Eulerian grid, fixed topology (needs an even --faces)",
-               action="store_true"),
-        Option("--circle", "circle", None, False, "a fixed ring of vertices; only the inside moves",
-               action="store_true"),
-        Option("--density", "density", str, None, "grayscale image: where to put detail (white = more)",
-               metavar="MAP"),
+        Option(
+            "--grid",
+            "grid",
+            None,
+            False,
+            "Eulerian grid, fixed topology (needs an even --faces)",
+            action="store_true",
+        ),
+        Option(
+            "--circle",
+            "circle",
+            None,
+            False,
+            "a fixed ring of vertices; only the inside moves",
+            action="store_true",
+        ),
+        Option(
+            "--density",
+            "density",
+            str,
+            None,
+            "grayscale image: where to put detail (white = more)",
+            metavar="MAP",
+        ),
         Option("--gamma", "gamma", float, 1.0, "density contrast (> 1 concentrates detail)"),
         Option("--fairness", "fairness", float, 0.02, "weight of the triangle-fairness term"),
         Option("--device", "device", str, "cpu", "torch device: cpu or cuda"),

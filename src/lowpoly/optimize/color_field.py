@@ -39,15 +39,18 @@ class ColorField(nn.Module):
         Seeds the initial weights (the field is reproducible on its own).
     """
 
-    def __init__(self, palette: torch.Tensor, frequencies: int = 6, hidden: int = 64, q: int = 32, seed: int = 0):
+    def __init__(
+        self, palette: torch.Tensor, frequencies: int = 6, hidden: int = 64, q: int = 32, seed: int = 0
+    ):
         super().__init__()
         gen = torch.Generator().manual_seed(int(seed))
         self.register_buffer("palette", palette.float().clone())
         self.register_buffer("freqs", (2.0 ** torch.arange(frequencies)).float() * math.pi)
         P = len(palette)
         d_in = 2 + 4 * frequencies
-        self.mlp = nn.Sequential(nn.Linear(d_in, hidden), nn.SiLU(), nn.Linear(hidden, hidden), nn.SiLU(),
-                                 nn.Linear(hidden, q))
+        self.mlp = nn.Sequential(
+            nn.Linear(d_in, hidden), nn.SiLU(), nn.Linear(hidden, hidden), nn.SiLU(), nn.Linear(hidden, q)
+        )
         with torch.no_grad():
             for layer in self.mlp:
                 if isinstance(layer, nn.Linear):

@@ -29,8 +29,9 @@ def _opposite_angle(p, q, r):
     return np.arctan2(cross, (u * w).sum(1))
 
 
-def delaunay_flips(vertices: np.ndarray, faces: np.ndarray, min_area: float = 0.0, rounds: int = 50,
-                   tol: float = 1e-9) -> np.ndarray:
+def delaunay_flips(
+    vertices: np.ndarray, faces: np.ndarray, min_area: float = 0.0, rounds: int = 50, tol: float = 1e-9
+) -> np.ndarray:
     """Faces after flipping every non-locally-Delaunay interior edge (positions unchanged)."""
     v = np.asarray(vertices, np.float64)
     f = np.array(faces, np.int64, copy=True)
@@ -63,7 +64,9 @@ def delaunay_flips(vertices: np.ndarray, faces: np.ndarray, min_area: float = 0.
         n1 = np.stack([d, b, c], 1)
         n0 = np.where((geometry.signed_areas(v, n0) < 0)[:, None], n0[:, [0, 2, 1]], n0)
         n1 = np.where((geometry.signed_areas(v, n1) < 0)[:, None], n1[:, [0, 2, 1]], n1)
-        ok = (geometry.signed_areas(v, n0) > max(min_area, 0.0)) & (geometry.signed_areas(v, n1) > max(min_area, 0.0))
+        ok = (geometry.signed_areas(v, n0) > max(min_area, 0.0)) & (
+            geometry.signed_areas(v, n1) > max(min_area, 0.0)
+        )
         if not ok.any():
             break
         f[i[ok]] = n0[ok]

@@ -2,9 +2,9 @@
 
 ALPS (Sec. 3.3) steers with score distillation; the default here is `ImageGuidance`, a perceptual
 image-space loss against the input (the palette-mapped input when a palette is given): Oklab error at
-several blur scales (a box pyramid) — coarse scales reward getting regions right rather than copying pixels — plus an edge
-term matching Oklab lightness gradients, which pulls mesh edges onto image edges. Any callable with the
-`Guidance` signature plugs in (score distillation is one).
+several blur scales (a box pyramid) — coarse scales reward getting regions right rather than copying
+pixels — plus an edge term matching Oklab lightness gradients, which pulls mesh edges onto image edges.
+Any callable with the `Guidance` signature plugs in (score distillation is one).
 
 Examples
 --------
@@ -22,12 +22,20 @@ from typing import Protocol
 import torch
 import torch.nn.functional as F
 
-_M1 = torch.tensor([[0.4122214708, 0.5363325363, 0.0514459929],
-                    [0.2119034982, 0.6806995451, 0.1073969566],
-                    [0.0883024619, 0.2817188376, 0.6299787005]])
-_M2 = torch.tensor([[0.2104542553, 0.7936177850, -0.0040720468],
-                    [1.9779984951, -2.4285922050, 0.4505937099],
-                    [0.0259040371, 0.7827717662, -0.8086757660]])
+_M1 = torch.tensor(
+    [
+        [0.4122214708, 0.5363325363, 0.0514459929],
+        [0.2119034982, 0.6806995451, 0.1073969566],
+        [0.0883024619, 0.2817188376, 0.6299787005],
+    ]
+)
+_M2 = torch.tensor(
+    [
+        [0.2104542553, 0.7936177850, -0.0040720468],
+        [1.9779984951, -2.4285922050, 0.4505937099],
+        [0.0259040371, 0.7827717662, -0.8086757660],
+    ]
+)
 
 
 class Guidance(Protocol):
@@ -72,7 +80,9 @@ class ImageGuidance:
         Weight of the Oklab-lightness gradient term, taken at the `edge_scale` level.
     """
 
-    def __init__(self, target: torch.Tensor, scales=(1, 2, 4, 8), edge_weight: float = 0.5, edge_scale: int = 2):
+    def __init__(
+        self, target: torch.Tensor, scales=(1, 2, 4, 8), edge_weight: float = 0.5, edge_scale: int = 2
+    ):
         self.scales = tuple(int(s) for s in scales)
         self.edge_weight = float(edge_weight)
         self.edge_scale = int(edge_scale)

@@ -34,7 +34,7 @@ def face_areas(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
 
 
 def min_angles(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
-    """Smallest corner angle of each face (radians; the signed cross product makes inverted faces negative)."""
+    """Smallest corner angle of each face in radians (negative for an inverted face)."""
     tri = vertices[faces]
     u = tri.roll(-1, dims=1) - tri
     w = tri.roll(1, dims=1) - tri

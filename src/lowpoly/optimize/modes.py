@@ -51,8 +51,15 @@ def mirror(half: Mesh, colors: np.ndarray | None = None, palette_index: np.ndarr
     faces = np.concatenate([half.faces, index[half.faces][:, [0, 2, 1]]])
     cols = half.colors if colors is None else colors
     pi = half.palette_index if palette_index is None else palette_index
-    return Mesh(np.concatenate([v, mv]), faces, W, half.height, colors=np.concatenate([cols, cols]),
-                palette=half.palette, palette_index=None if pi is None else np.concatenate([pi, pi]))
+    return Mesh(
+        np.concatenate([v, mv]),
+        faces,
+        W,
+        half.height,
+        colors=np.concatenate([cols, cols]),
+        palette=half.palette,
+        palette_index=None if pi is None else np.concatenate([pi, pi]),
+    )
 
 
 # -- Eulerian grid -------------------------------------------------------------------------------------------
@@ -116,8 +123,10 @@ def circle_mesh(
     n_total = (faces + h + 2) // 2
     n_in = n_total - h - ring
     if n_in < 1:
-        raise InputError(f"--circle needs more faces: {faces} leave no room inside a ring of {ring} vertices "
-                         f"(use at least {2 * (h + ring + 1) - h - 2})")
+        raise InputError(
+            f"--circle needs more faces: {faces} leave no room inside a ring of {ring} vertices "
+            f"(use at least {2 * (h + ring + 1) - h - 2})"
+        )
     bp = border_points(width, height, h)
     hgt, wid = int(round(height)), int(round(width))
     yy, xx = np.mgrid[0:hgt, 0:wid]
@@ -129,5 +138,5 @@ def circle_mesh(
     cons = np.stack([k, np.roll(k, -1)], axis=1)
     f = delaunay(pts, cons)
     locked = np.ones(len(pts), bool)
-    locked[len(bp) + ring:] = False
+    locked[len(bp) + ring :] = False
     return Mesh(pts, f, width, height), locked

@@ -206,8 +206,10 @@ def optimize(
     color_field = color_field.to(dev)
     plan = {} if fixed_topology else schedule(mesh.n_faces, faces, steps, rounds, until)
     if (fixed_topology or not plan) and mesh.n_faces != faces:
-        raise ValueError(f"the mesh has {mesh.n_faces} faces but {faces} are asked for and it cannot be "
-                         "simplified (fixed topology or more faces asked than it has)")
+        raise ValueError(
+            f"the mesh has {mesh.n_faces} faces but {faces} are asked for and it cannot be "
+            "simplified (fixed topology or more faces asked than it has)"
+        )
     if plan and simplify is None:
         from ..simplify import simplify  # noqa: PLC0415  (the simplifier is an optional stage)
     full_w = mesh.width * (2 if mirror else 1)
@@ -229,7 +231,9 @@ def optimize(
     for step in range(steps):
         if step in plan:
             with torch.no_grad():
-                cols = color_field.colors(_barycenters(Vp.detach(), state.faces, domain)).double().cpu().numpy()
+                cols = (
+                    color_field.colors(_barycenters(Vp.detach(), state.faces, domain)).double().cpu().numpy()
+                )
             cur = state.mesh.replace(vertices=Vp.detach().cpu().numpy(), colors=np.clip(cols, 0, 1))
             vlocked = None if locked is None else state.locked.cpu().numpy()
             wts = None
@@ -239,8 +243,16 @@ def optimize(
                 xi = np.clip((vv[:, 0] / cur.width * dw).astype(int), 0, dw - 1)
                 yi = np.clip((vv[:, 1] / cur.height * dh).astype(int), 0, dh - 1)
                 wts = density[yi, xi]
-            new, vmap, _ = simplify(cur, plan[step], weights=wts, locked=vlocked, safe=True, min_area=min_area,
-                                    min_angle=min_angle, return_maps=True)
+            new, vmap, _ = simplify(
+                cur,
+                plan[step],
+                weights=wts,
+                locked=vlocked,
+                safe=True,
+                min_area=min_area,
+                min_angle=min_angle,
+                return_maps=True,
+            )
             if new.n_faces != plan[step]:
                 raise MeshError([f"the simplifier made {new.n_faces} faces, {plan[step]} were asked for"])
             if flips:
@@ -253,9 +265,12 @@ def optimize(
         colors = color_field.colors(_barycenters(Vp, state.faces, domain))
         img = _render(state, Vp, colors, scale, size)
         g = guidance(img)
-        loss = (g + weights.fairness * fairness_loss(Vp, state.faces)
-                + weights.border * border_loss(Vp, state.b_idx, state.b_ax, state.b_val)
-                + weights.palette * color_field.palette_loss())
+        loss = (
+            g
+            + weights.fairness * fairness_loss(Vp, state.faces)
+            + weights.border * border_loss(Vp, state.b_idx, state.b_ax, state.b_val)
+            + weights.palette * color_field.palette_loss()
+        )
         opt_v.zero_grad()
         opt_f.zero_grad()
         loss.backward()
@@ -279,4 +294,3 @@ def optimize(
         idx = color_field.argmax(bc).cpu().numpy()
     out = state.mesh.replace(vertices=Vp.detach().cpu().numpy(), colors=soft, palette_index=None)
     return Result(out, soft, idx, history)
-

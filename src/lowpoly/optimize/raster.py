@@ -91,8 +91,10 @@ def rasterize(
     pix = py * width + px
     with torch.no_grad():
         c = coef.detach()[fid]
-        d = torch.minimum(torch.minimum(c[:, 0] * cx + c[:, 1] * cy - c[:, 6], c[:, 2] * cx + c[:, 3] * cy - c[:, 7]),
-                          c[:, 4] * cx + c[:, 5] * cy - c[:, 8])
+        d = torch.minimum(
+            torch.minimum(c[:, 0] * cx + c[:, 1] * cy - c[:, 6], c[:, 2] * cx + c[:, 3] * cy - c[:, 7]),
+            c[:, 4] * cx + c[:, 5] * cy - c[:, 8],
+        )
     inner = d >= 0.5
     band = (d > -0.5) & ~inner
     # band pairs: distances recomputed with autograd so positions get gradients; index_select rather than
@@ -100,8 +102,10 @@ def rasterize(
     bf, bp = fid[band], pix[band]
     bx, by = cx[band], cy[band]
     cb = coef.index_select(0, bf)
-    db = torch.minimum(torch.minimum(cb[:, 0] * bx + cb[:, 1] * by - cb[:, 6], cb[:, 2] * bx + cb[:, 3] * by - cb[:, 7]),
-                       cb[:, 4] * bx + cb[:, 5] * by - cb[:, 8])
+    db = torch.minimum(
+        torch.minimum(cb[:, 0] * bx + cb[:, 1] * by - cb[:, 6], cb[:, 2] * bx + cb[:, 3] * by - cb[:, 7]),
+        cb[:, 4] * bx + cb[:, 5] * by - cb[:, 8],
+    )
     cov = (0.5 + db).clamp(0.0, 1.0).to(colors.dtype)
     inf, inp = fid[inner], pix[inner]
     npx = width * height
@@ -113,6 +117,7 @@ def rasterize(
     acc = acc.index_add(0, inp, colors.index_select(0, inf))
     acc = acc.index_add(0, bp, cov[:, None] * colors.index_select(0, bf))
     covered = total > 1e-6
-    out = torch.where(covered[:, None], acc / total.clamp_min(1e-6)[:, None],
-                      torch.full_like(acc, float(background)))
+    out = torch.where(
+        covered[:, None], acc / total.clamp_min(1e-6)[:, None], torch.full_like(acc, float(background))
+    )
     return out.reshape(height, width, C)

@@ -32,7 +32,9 @@ def fairness_loss(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
     return ((face_angles(vertices, faces) - math.pi / 3) ** 2).sum(1).mean()
 
 
-def border_loss(vertices: torch.Tensor, index: torch.Tensor, axis: torch.Tensor, value: torch.Tensor) -> torch.Tensor:
+def border_loss(
+    vertices: torch.Tensor, index: torch.Tensor, axis: torch.Tensor, value: torch.Tensor
+) -> torch.Tensor:
     """L_border = Σ_i (v[index_i, axis_i] − value_i)²: constrained vertices stay on their lines (border sides,
     or a symmetry axis). The optimizer also projects onto those lines after each step, so this term only
     carries the paper's soft form."""

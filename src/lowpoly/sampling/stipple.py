@@ -31,11 +31,15 @@ from .points import sample_points
 from .saliency import edge_map, image_signature
 
 
-def saliency_density(image: np.ndarray, gamma: float = 1.0, floor: float = 0.2, edge_weight: float = 0.3) -> np.ndarray:
+def saliency_density(
+    image: np.ndarray, gamma: float = 1.0, floor: float = 0.2, edge_weight: float = 0.3
+) -> np.ndarray:
     """Sampling density: image-signature saliency mixed with edge strength, raised to `gamma` (the paper's
     density contrast, Fig. 7: > 1 concentrates detail, < 1 evens it out), plus a uniform `floor` share.
     Normalised to mean 1."""
-    d = (1.0 - edge_weight) * image_signature(image) + edge_weight * cv2.GaussianBlur(edge_map(image), (0, 0), 2.0)
+    d = (1.0 - edge_weight) * image_signature(image) + edge_weight * cv2.GaussianBlur(
+        edge_map(image), (0, 0), 2.0
+    )
     d = np.clip(d / max(float(d.max()), 1e-9), 0, 1) ** float(gamma)
     d = d / max(float(d.mean()), 1e-9)
     return (1.0 - floor) * d + floor
@@ -78,7 +82,9 @@ def stipple(
     pts = sample_points(dens, n, rng)
     s = min(1.0, grid / max(h, w))
     gw, gh = max(2, int(round(w * s))), max(2, int(round(h * s)))
-    small = cv2.resize(dens.astype(np.float32), (gw, gh), interpolation=cv2.INTER_AREA).astype(np.float64).ravel()
+    small = (
+        cv2.resize(dens.astype(np.float32), (gw, gh), interpolation=cv2.INTER_AREA).astype(np.float64).ravel()
+    )
     sx, sy = w / gw, h / gh
     yy, xx = np.mgrid[0:gh, 0:gw]
     cells = np.stack([(xx.ravel() + 0.5) * sx, (yy.ravel() + 0.5) * sy], axis=1)
