@@ -64,7 +64,8 @@ def modes_sheet(name: str = "fox", palette: str = "borkfest") -> Image.Image:
 
 if __name__ == "__main__":
     path = sys.argv[1] if len(sys.argv) > 1 else "docs/img/alps_sheet.png"
-    sheet().save(path, optimize=True)
+    pic = sheet().quantize(colors=256, method=Image.Quantize.MEDIANCUT)  # keeps the PNG under 400 KB
+    pic.save(path, optimize=True)
     modes = path.replace("alps_sheet", "alps_modes")
     modes_sheet().save(modes, optimize=True)
     print(path, modes)
