@@ -41,7 +41,14 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def run(quick: bool = False) -> str:
+def _order(names: list[str], pals: list[str]) -> list[tuple[str, str]]:
+    """All (image, palette) pairs, ordered so that every prefix covers the images and palettes evenly (a run
+    cut short by `budget_s` is still a fair sample)."""
+    return [(n, pals[(i + k) % len(pals)]) for k in range(len(pals)) for i, n in enumerate(names)]
+
+
+def run(quick: bool = False, budget_s: float | None = None, log=None) -> str:
+    """The markdown section; `budget_s` stops starting new (image, palette) runs after that many seconds."""
     from lowpoly.methods.alps import alps
 
     images = gallery_images()
@@ -52,28 +59,36 @@ def run(quick: bool = False) -> str:
     rows_all = {k: [] for k in ["ours_argmax", "ours_softmax", "alps"] + baselines}
     times = {}
     per_image = []
-    for name in names:
-        img = load_image(images[name])
-        for pn in pals:
-            pal = Palette([parse_hex(h) for h in palettes[pn]], pn)
-            ref = pal.map_image(img, "soft")
-            t = time.perf_counter()
-            outs = alps(img, FACES, palette=pal, rng=np.random.default_rng(0), both=True)
-            times.setdefault(name, []).append(time.perf_counter() - t)
-            qa, qs = _quality(outs["argmax"], ref), _quality(outs["softmax"], ref)
-            rows_all["ours_argmax"].append(qa)
-            rows_all["ours_softmax"].append(qs)
-            row = {"image": name, "palette": pn, "ours_argmax": qa["psnr"], "ours_softmax": qs["psnr"]}
-            for b in baselines:
-                qb = _quality(stylize(img, method=b, faces=FACES, palette=pal, seed=0), ref)
-                rows_all[b].append(qb)
-                row[b] = qb["psnr"]
-            svg = alps_result(name, pn)
-            if svg is not None:
-                qx = _quality(load(svg), ref)
-                rows_all["alps"].append(qx)
-                row["alps"] = qx["psnr"]
-            per_image.append(row)
+    start = time.perf_counter()
+    todo = _order(names, pals)
+    cache = {}
+    for name, pn in todo:
+        if budget_s is not None and time.perf_counter() - start > budget_s:
+            break
+        if name not in cache:
+            cache = {name: load_image(images[name])}
+        img = cache[name]
+        pal = Palette([parse_hex(h) for h in palettes[pn]], pn)
+        ref = pal.map_image(img, "soft")
+        t = time.perf_counter()
+        outs = alps(img, FACES, palette=pal, rng=np.random.default_rng(0), both=True)
+        times.setdefault(name, []).append(time.perf_counter() - t)
+        qa, qs = _quality(outs["argmax"], ref), _quality(outs["softmax"], ref)
+        rows_all["ours_argmax"].append(qa)
+        rows_all["ours_softmax"].append(qs)
+        row = {"image": name, "palette": pn, "ours_argmax": qa["psnr"], "ours_softmax": qs["psnr"]}
+        for b in baselines:
+            qb = _quality(stylize(img, method=b, faces=FACES, palette=pal, seed=0), ref)
+            rows_all[b].append(qb)
+            row[b] = qb["psnr"]
+        svg = alps_result(name, pn)
+        if svg is not None:
+            qx = _quality(load(svg), ref)
+            rows_all["alps"].append(qx)
+            row["alps"] = qx["psnr"]
+        per_image.append(row)
+        if log is not None:
+            print(f"{name} {pn} {times[name][-1]:.1f}s {qa} alps={row.get('alps')}", file=log, flush=True)
     label = {
         "ours_argmax": "ours (argmax)",
         "ours_softmax": "ours (softmax)",
@@ -98,10 +113,13 @@ def run(quick: bool = False) -> str:
     all_t = [t for ts in times.values() for t in ts]
     med = statistics.median(all_t)
     load_avg = os.getloadavg()[0]
+    n_img = len({r["image"] for r in per_image})
+    n_pal = len({r["palette"] for r in per_image})
     out = [
         "## ALPS optimizer (`alps`) vs ALPS' results and baselines, F = 512",
         "",
-        f"{len(names)} images × {len(pals)} palettes; 512×512 inputs, loss on a 256² render, 250 steps, "
+        f"{len(per_image)} of {len(todo)} (image, palette) runs ({n_img} images, {n_pal} palettes); "
+        "512×512 inputs, loss on a 256² render, 250 steps, "
         f"1 torch CPU thread. PSNR (dB) against the palette-mapped input.",
         "",
         table(
@@ -132,4 +150,5 @@ def run(quick: bool = False) -> str:
 if __name__ == "__main__":
     import sys
 
-    print(run(quick="--quick" in sys.argv))
+    budget = next((float(a.split("=")[1]) for a in sys.argv if a.startswith("--budget=")), None)
+    print(run(quick="--quick" in sys.argv, budget_s=budget, log=sys.stderr))
