@@ -55,6 +55,10 @@ def test_hits_exact_count_and_stays_valid(n_inner, n_border, seed, frac):
     m = random_mesh(n_inner, n_border, seed)
     m.validate()
     target = int(round(2 + frac * (m.n_faces - 2)))
+    if len(m.boundary_vertices) == 4 and (m.n_faces - target) % 2:
+        with pytest.raises(SimplifyError, match="border collapse removes 1"):
+            simplify(m, target)  # only corners on the border: the face count's parity cannot change
+        target -= 1
     s = simplify(m, target)
     assert s.n_faces == target
     s.validate()
@@ -94,13 +98,15 @@ def test_colors_are_carried_from_surviving_faces():
 @given(seed=st.integers(0, 10_000), safe=st.booleans())
 def test_border_vertices_stay_on_their_side(seed, safe):
     m = random_mesh(150, 20, seed)
-    s, vidx, _ = simplify(m, 60, safe=safe, return_maps=True)
+    s, vidx, _ = simplify(m, 61, safe=safe, return_maps=True)
+    old = vidx >= 0  # -1: a vertex the final border split added
+    vidx = vidx[old]
     before = side_mask(m.vertices, m.width, m.height)[vidx]
-    after = side_mask(s.vertices, s.width, s.height)
+    after = side_mask(s.vertices[old], s.width, s.height)
     # a surviving border vertex keeps every side it was on
     assert np.all(after[before])
     # border vertices moved only along their side
-    moved = s.vertices - m.vertices[vidx]
+    moved = s.vertices[old] - m.vertices[vidx]
     assert np.all(moved[before[:, 0] | before[:, 2], 0] == 0)
     assert np.all(moved[before[:, 1] | before[:, 3], 1] == 0)
 
@@ -131,17 +137,29 @@ def test_impossible_targets_raise_clear_errors():
 
 
 def test_min_angle_and_min_area_thresholds():
-    m = random_mesh(400, 20, seed=4, w=128, h=128)
-    s = simplify(m, 150, min_angle=12.0, min_area=2.0)
+    # a grid has no angle under 45°, so no collapse may create one under the threshold; its faces have
+    # 0.5 px², so a collapse may create faces under min_area only down to that (never worse than before)
+    g = grid_mesh(24, 24, seed=3)
+    s = simplify(g, 200, min_angle=20.0, min_area=2.0)
     s.validate()
-    if not s.meta["simplify"]["relaxed"]:
-        # every face a collapse created meets the thresholds; faces never touched keep their old shape
-        new = ~np.isin(np.arange(s.n_faces), [])
-        changed = np.array([not any(np.all(m.vertices[m.faces] == s.vertices[f], axis=(1, 2)))
-                            for f in s.faces])
-        ang = np.degrees(s.angles.min(axis=1))
-        assert np.all(ang[changed & new] >= 12.0 - 1e-9)
-        assert np.all(s.areas[changed] >= 2.0 - 1e-9)
+    assert s.n_faces == 200 and not s.meta["simplify"]["relaxed"]
+    assert np.degrees(s.angles.min()) >= 20.0 - 1e-9
+    assert s.areas.min() >= 0.5 - 1e-9
+    plain = simplify(g, 200)
+    assert np.degrees(plain.angles.min()) < 20.0  # the threshold did something
+    assert np.mean(s.areas < 2.0) < np.mean(plain.areas < 2.0)
+
+
+def test_min_angle_also_collapses_slivers_already_there():
+    # a Delaunay mesh has slivers; a collapse may not make the worst angle of its one-ring worse, so the
+    # threshold removes them instead of freezing them in place
+    m = random_mesh(600, 30, seed=4, w=128, h=128)
+    s = simplify(m, 200, min_angle=15.0)
+    s.validate()
+    before = np.degrees(m.angles.min(axis=1))
+    after = np.degrees(s.angles.min(axis=1))
+    assert (after < 10).mean() < (before < 10).mean()
+    assert after.min() >= before.min()
 
 
 # -- the quadrics ------------------------------------------------------------------------------------------
@@ -239,6 +257,9 @@ def _reference_gh98(mesh: Mesh, target: int, line_weight: float = 1e-3):
         for (a, b), fs in edges.items():
             if len(alive) - len(fs) < target:
                 continue
+            free_border = sum(1 for v in {x for fi in alive for x in F[fi]} if side[v] and v not in fixed)
+            if len(fs) == 1 and free_border == 1 and (len(alive) - 1 - target) % 2:
+                continue  # keep the last free border vertex for the final odd step
             if side[a] and side[b] and len(fs) != 1:
                 continue
             if a in fixed and b in fixed:
@@ -267,7 +288,7 @@ def _reference_gh98(mesh: Mesh, target: int, line_weight: float = 1e-3):
     return sorted(tuple(np.round(P[list(F[fi])], 6).ravel()) for fi in alive)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 14, 21])
 def test_unsafe_mode_is_plain_greedy_gh98(seed):
     m = random_mesh(25, 8, seed)
     target = m.n_faces // 3
@@ -285,3 +306,18 @@ def test_unsafe_mode_can_fold_where_safe_mode_does_not():
         folded += int((bad.areas <= 0).sum() > 0 or not bad.is_valid())
         simplify(m, 60).validate()
     assert folded > 0
+
+
+@pytest.mark.parametrize("k", [1, 8])
+def test_any_attribute_dimension_and_the_image_data_term(k):
+    m = random_mesh(200, 12, seed=7)
+    a = np.random.default_rng(0).random((m.n_faces, k))
+    s = simplify(m, 99, attributes=a)
+    assert s.n_faces == 99
+    s.validate()
+    img = np.random.default_rng(1).random((24, 32, 3))
+    t = simplify(m, 98, image=img)
+    assert t.n_faces == 98
+    t.validate()
+    with pytest.raises(InputError, match="attributes"):
+        simplify(m, 50, attributes=a[:-1])

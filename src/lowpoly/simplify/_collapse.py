@@ -99,7 +99,8 @@ def _cost(K, z):
 
 
 @njit(cache=True)
-def _min_angle_ok(ax, ay, bx, by, cx, cy, min_angle):
+def _tri_min_angle(ax, ay, bx, by, cx, cy):
+    m = np.pi
     for k in range(3):
         if k == 0:
             px, py, qx, qy, rx, ry = ax, ay, bx, by, cx, cy
@@ -108,8 +109,55 @@ def _min_angle_ok(ax, ay, bx, by, cx, cy, min_angle):
         else:
             px, py, qx, qy, rx, ry = cx, cy, ax, ay, bx, by
         ux, uy, wx, wy = qx - px, qy - py, rx - px, ry - py
-        if np.arctan2(abs(ux * wy - uy * wx), ux * wx + uy * wy) < min_angle:
-            return False
+        m = min(m, np.arctan2(abs(ux * wy - uy * wx), ux * wx + uy * wy))
+    return m
+
+
+@njit(cache=True)
+def _passes(px, py, u, w, fu, nu, fw, nw, P, faces, amin2, min_angle):
+    """Whether moving u and w to (px, py) keeps every other face of their stars above the area and angle
+    thresholds — or at least no worse than the worst face the collapse replaces, so slivers and tiny faces
+    already in the mesh can still be collapsed away. Inverted or zero-area faces never pass (the input's
+    faces are all positive, so the floor is too)."""
+    ang = min_angle
+    for side_i in range(2):
+        n_ = nu if side_i == 0 else nw
+        for a in range(n_):
+            f = fu[a] if side_i == 0 else fw[a]
+            i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
+            ax, ay = P[i0, 0], P[i0, 1]
+            bx, by = P[i1, 0], P[i1, 1]
+            cx, cy = P[i2, 0], P[i2, 1]
+            area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            if area2 > 0.0:
+                amin2 = min(amin2, area2)
+            if min_angle > 0.0:
+                ang = min(ang, _tri_min_angle(ax, ay, bx, by, cx, cy))
+    for side_i in range(2):
+        n_ = nu if side_i == 0 else nw
+        for a in range(n_):
+            f = fu[a] if side_i == 0 else fw[a]
+            i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
+            hu = i0 == u or i1 == u or i2 == u
+            hw = i0 == w or i1 == w or i2 == w
+            if hu and hw:
+                continue  # dies with the collapse
+            if side_i == 1 and hu:
+                continue  # already seen from u's star
+            ax, ay = P[i0, 0], P[i0, 1]
+            bx, by = P[i1, 0], P[i1, 1]
+            cx, cy = P[i2, 0], P[i2, 1]
+            if i0 == u or i0 == w:
+                ax, ay = px, py
+            elif i1 == u or i1 == w:
+                bx, by = px, py
+            else:
+                cx, cy = px, py
+            area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+            if area2 <= 0.0 or area2 < amin2:
+                return False
+            if ang > 0.0 and _tri_min_angle(ax, ay, bx, by, cx, cy) < ang:
+                return False
     return True
 
 
@@ -127,12 +175,13 @@ def _star_faces(v, start, count, refs, faces, falive, out):
 
 @njit(cache=True)
 def _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag, W, H, safe,
-              amin2, min_angle, out):
+              amin2, min_angle, fallback, out):
     """Cost and placement of collapsing edge (u, w).
 
     Returns (cost, n_shared_faces) with the placement in out[0:2]; cost is +inf when the collapse is not
     allowed (not an edge, both ends fixed, leaves a side, breaks the link condition, or — when `safe` —
-    every candidate placement inverts or degenerates a face of the one-ring)."""
+    every candidate placement inverts or degenerates a face of the one-ring). Without `fallback` only the
+    quadric's optimum is a candidate (libigl's qslim), and a singular quadric makes the edge +inf."""
     inf = np.inf
     if not (valive[u] and valive[w]) or u == w:
         return inf, 0
@@ -240,6 +289,14 @@ def _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs
                 ccost[ci] = c
             elif ci > 0:
                 ccost[ci] = _cost(Ks, z)
+            if ci == 0:
+                # the optimum is the cheapest placement: take it when it passes, skip the fallbacks
+                if ok and (not safe or _passes(z[0], z[1], u, w, fu, nu, fw, nw, P, faces, amin2, min_angle)):
+                    out[0], out[1] = z[0], z[1]
+                    return max(c, 0.0), nshared
+                ccost[0] = inf  # singular or fails a check
+                if not fallback:
+                    return inf, nshared
         ncand = 4
     # take the cheapest candidate that passes the checks
     order = np.argsort(ccost[:ncand])
@@ -249,37 +306,7 @@ def _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs
         if c == inf:
             break
         px, py = cand[ci, 0], cand[ci, 1]
-        good = True
-        if safe:
-            for side_i in range(2):
-                n_ = nu if side_i == 0 else nw
-                for a in range(n_):
-                    f = fu[a] if side_i == 0 else fw[a]
-                    i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
-                    hu = i0 == u or i1 == u or i2 == u
-                    hw = i0 == w or i1 == w or i2 == w
-                    if hu and hw:
-                        continue  # dies with the collapse
-                    if side_i == 1 and hu:
-                        continue  # already seen from u's star
-                    ax, ay = P[i0, 0], P[i0, 1]
-                    bx, by = P[i1, 0], P[i1, 1]
-                    cx, cy = P[i2, 0], P[i2, 1]
-                    if i0 == u or i0 == w:
-                        ax, ay = px, py
-                    elif i1 == u or i1 == w:
-                        bx, by = px, py
-                    else:
-                        cx, cy = px, py
-                    if (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) <= amin2:
-                        good = False
-                        break
-                    if min_angle > 0.0 and not _min_angle_ok(ax, ay, bx, by, cx, cy, min_angle):
-                        good = False
-                        break
-                if not good:
-                    break
-        if good:
+        if not safe or _passes(px, py, u, w, fu, nu, fw, nw, P, faces, amin2, min_angle):
             out[0], out[1] = px, py
             return max(c, 0.0), nshared
     return inf, nshared
@@ -310,7 +337,7 @@ def _compact(start, count, refs, faces, falive, valive):
 
 @njit(cache=True)
 def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag,
-                       version, W, H, safe, amin2, min_angle, only_upper, out):
+                       version, W, H, safe, amin2, min_angle, fallback, only_upper, out):
     """Evaluate and push every edge (v, n) around v (only n > v when `only_upper`)."""
     nbr = np.empty(3 * count[v], np.int64)
     nn = 0
@@ -334,7 +361,7 @@ def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start,
         if only_upper and x < v:
             continue
         c, ns = _evaluate(v, x, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag, W, H,
-                          safe, amin2, min_angle, out)
+                          safe, amin2, min_angle, fallback, out)
         if c < np.inf:
             heapq.heappush(heap, (c, v, x, version[v], version[x]))
             pushed += 1
@@ -342,16 +369,16 @@ def _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start,
 
 
 @njit(cache=True)
-def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, eps2):
+def collapse_to(P, faces, K, side, fixed, valive, falive, target, W, H, safe, amin2, min_angle, eps2,
+                fallback):
     """Collapse edges of the mesh (P, faces) in order of quadric cost until exactly `target` faces remain.
 
     `amin2` is twice the smallest face area a collapse may create, `min_angle` the smallest angle (radians,
     0 = off); when no collapse passes them, both are relaxed once (to twice the area `eps2`, no angle).
-    Mutates P, faces and K. Returns (status, alive vertices, alive faces, number of collapses, relaxed)."""
+    Mutates P, faces, K, side, fixed and the alive flags `valive`, `falive` (so a second call continues
+    where the first stopped). Returns (status, number of collapses, relaxed)."""
     V = P.shape[0]
     F = faces.shape[0]
-    valive = np.ones(V, np.bool_)
-    falive = np.ones(F, np.bool_)
     count = np.zeros(V, np.int64)
     start = np.zeros(V, np.int64)
     cap = 6 * F + 64
@@ -363,7 +390,16 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
     out = np.zeros(2)
     heap = [(0.0, 0, 0, 0, 0)]
     heap.pop()
-    nalive = F
+    nalive = 0
+    for f in range(F):
+        if falive[f]:
+            nalive += 1
+    # removable border vertices: F ≡ (border vertices) mod 2, so an odd number of faces left to remove
+    # needs one of them; never spend the last one while that is the case
+    nside = 0
+    for v in range(V):
+        if valive[v] and side[v] != 0 and not fixed[v]:
+            nside += 1
     ncoll = 0
     relaxed = False
     cur_min_angle = min_angle
@@ -379,13 +415,14 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
                     cur_amin2 = eps2
                     relaxed = True
                 else:
-                    return STUCK, valive, falive, ncoll, relaxed
+                    return STUCK, ncoll, relaxed
             heap = [(0.0, 0, 0, 0, 0)]
             heap.pop()
             for v in range(V):
                 if valive[v]:
-                    _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start, count, refs,
-                                       mark, tag, version, W, H, safe, cur_amin2, cur_min_angle, True, out)
+                    _push_vertex_edges(heap, v, P, faces, falive, valive, K, side, fixed, start, count,
+                                       refs, mark, tag, version, W, H, safe, cur_amin2, cur_min_angle,
+                                       fallback, True, out)
             need_rebuild = False
             progressed = False
         if len(heap) == 0:
@@ -395,7 +432,7 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
         if not (valive[u] and valive[w]) or version[u] != vu or version[w] != vw:
             continue  # stale: an end changed since this entry was pushed
         c, ns = _evaluate(u, w, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag, W, H,
-                          safe, cur_amin2, cur_min_angle, out)
+                          safe, cur_amin2, cur_min_angle, fallback, out)
         if c == np.inf:
             continue  # no longer allowed (a neighbour moved); it comes back when an end changes
         if c > c0 * (1.0 + 1e-9) + 1e-300:
@@ -403,6 +440,8 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
             continue
         if nalive - ns < target:
             continue  # one face to go: only a border collapse (one face) fits
+        if ns == 1 and nside == 1 and (nalive - 1 - target) % 2 == 1:
+            continue  # the last removable border vertex must stay for the final, odd step
         # survivor: the fixed end, else a border end, else the lower index
         if fixed[w] or (not fixed[u] and side[w] != 0 and side[u] == 0):
             s, g = w, u
@@ -446,11 +485,24 @@ def collapse_to(P, faces, K, side, fixed, target, W, H, safe, amin2, min_angle, 
         for i in range(K.shape[1]):
             for j in range(K.shape[2]):
                 K[s, i, j] += K[g, i, j]
+        if ns == 1:
+            nside -= 1  # a border collapse removes one border vertex
         side[s] = side[s] | side[g]
         fixed[s] = fixed[s] or fixed[g]
         version[s] += 1
         ncoll += 1
         progressed = True
         _push_vertex_edges(heap, s, P, faces, falive, valive, K, side, fixed, start, count, refs, mark, tag,
-                           version, W, H, safe, cur_amin2, cur_min_angle, False, out)
-    return OK, valive, falive, ncoll, relaxed
+                           version, W, H, safe, cur_amin2, cur_min_angle, fallback, False, out)
+        # the ring edges (x, y) of faces (s, x, y): the merge changed their link condition (and, in safe
+        # mode, their one-ring geometry), so an edge dropped earlier as not allowed may be allowed now
+        for i in range(start[s], start[s] + count[s]):
+            f = refs[i]
+            for k in range(3):
+                if faces[f, k] == s:
+                    x, y = faces[f, (k + 1) % 3], faces[f, (k + 2) % 3]
+                    c, _ = _evaluate(x, y, P, faces, falive, valive, K, side, fixed, start, count, refs, mark,
+                                     tag, W, H, safe, cur_amin2, cur_min_angle, fallback, out)
+                    if c < np.inf:
+                        heapq.heappush(heap, (c, x, y, version[x], version[y]))
+    return OK, ncoll, relaxed
