@@ -50,7 +50,12 @@ def test_pieces_are_patches_grown_by_exactly_the_seam(seed, seam, smooth):
             outward = nrm if not poly.contains(shapely.Point(mid + 1e-3 * nrm)) else -nrm
             q = shapely.Point(mid + seam * outward)
             if poly.distance(q) >= seam - 1e-9:  # not folded back into a concave corner
-                assert cut.boundary.distance(q) < 1e-6
+                # on the cut line, unless a neighbouring corner's (trimmed) mitre covers it: with a large
+                # allowance on a small patch that happens, and then q is within the mitre's reach
+                if cut.boundary.distance(q) >= 1e-6:
+                    assert cut.contains(q)
+                    reach = np.linalg.norm(ext[:-1] - np.array([q.x, q.y]), axis=1).min()
+                    assert reach <= limit * seam * 1.5
 
 
 def test_zero_seam_gives_the_patches_themselves():

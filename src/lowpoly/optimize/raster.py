@@ -1,0 +1,123 @@
+"""A differentiable, flat-shaded, anti-aliased triangle rasterizer in pure torch (CPU and CUDA).
+
+Every (face, pixel) pair inside a face's padded bounding box gets a coverage
+``clamp(0.5 + d, 0, 1)``, where d is the pixel centre's smallest signed distance (in pixels) to the face's
+three edge lines. A pixel's color is the coverage-weighted mean of its faces' colors. Only pairs in the
+one-pixel band around an edge (|d| < 0.5) carry a gradient with respect to the vertex positions: pixels deep
+inside a face take its color directly (gradient for the color only), and pixels outside are dropped. On a
+valid tiling the two faces on each side of an edge have opposite distances, so their coverages sum to one and
+the normalisation only matters near vertices.
+
+Examples
+--------
+>>> import torch
+>>> v = torch.tensor([[0.0, 0.0], [8.0, 0.0], [8.0, 8.0], [0.0, 8.0]], requires_grad=True)
+>>> f = torch.tensor([[0, 1, 2], [0, 2, 3]])
+>>> c = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+>>> img = rasterize(v, f, c, 8, 8)
+>>> tuple(img.shape), round(float(img.sum(dim=2).mean()), 6)
+((8, 8, 3), 1.0)
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def _edge_lines(tri: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Unit inward normals (F×3×2) and offsets (F×3) of each face's edges: d(p) = n·p − o > 0 inside.
+
+    Faces are positive, cross(b − a, c − a) > 0 with y down; the inward normal of edge p→q is (−e_y, e_x)."""
+    p = tri
+    q = tri.roll(-1, dims=1)
+    e = q - p
+    n = torch.stack([-e[..., 1], e[..., 0]], dim=-1)
+    n = n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    return n, (n * p).sum(-1)
+
+
+@torch.no_grad()
+def _pairs(tri: torch.Tensor, width: int, height: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(face, pixel x, pixel y) of every pixel whose centre lies within half a pixel of a face's bounding box
+    (a centre further out has d <= -0.5 and no coverage)."""
+    dev = tri.device
+    lo = tri.min(dim=1).values
+    hi = tri.max(dim=1).values
+    x0 = (lo[:, 0] - 1.0).ceil().clamp(0, width - 1).long()
+    x1 = hi[:, 0].floor().clamp(0, width - 1).long()
+    y0 = (lo[:, 1] - 1.0).ceil().clamp(0, height - 1).long()
+    y1 = hi[:, 1].floor().clamp(0, height - 1).long()
+    bw = x1 - x0 + 1
+    count = bw * (y1 - y0 + 1)
+    fid = torch.repeat_interleave(torch.arange(len(tri), device=dev), count)
+    start = torch.cumsum(count, 0) - count
+    local = torch.arange(int(count.sum()), device=dev) - start[fid]
+    w = bw[fid]
+    row = torch.div(local, w, rounding_mode="floor")
+    return fid, x0[fid] + (local - row * w), y0[fid] + row
+
+
+def rasterize(
+    vertices: torch.Tensor,
+    faces: torch.Tensor,
+    colors: torch.Tensor,
+    width: int,
+    height: int,
+    background: float = 0.0,
+) -> torch.Tensor:
+    """Render positive triangles to an (height, width, C) image, differentiable in vertices and colors.
+
+    Parameters
+    ----------
+    vertices : (V, 2) tensor
+        Positions in output pixels (x right, y down; pixel (i, j) has its centre at (j + 0.5, i + 0.5)).
+    faces : (F, 3) long tensor
+        Positively oriented faces (see `lowpoly.geometry`).
+    colors : (F, C) tensor
+        Flat color of each face.
+    width, height : int
+        Output size.
+    background : float
+        Value of pixels no face covers.
+    """
+    dev = vertices.device
+    dt = vertices.dtype
+    tri = vertices.index_select(0, faces.reshape(-1)).reshape(-1, 3, 2)
+    n, o = _edge_lines(tri)
+    coef = torch.cat([n.reshape(-1, 6), o], dim=1)  # per face: n0x n0y n1x n1y n2x n2y o0 o1 o2
+    fid, px, py = _pairs(tri.detach(), width, height)
+    cx = px.to(dt) + 0.5
+    cy = py.to(dt) + 0.5
+    pix = py * width + px
+    with torch.no_grad():
+        c = coef.detach()[fid]
+        d = torch.minimum(
+            torch.minimum(c[:, 0] * cx + c[:, 1] * cy - c[:, 6], c[:, 2] * cx + c[:, 3] * cy - c[:, 7]),
+            c[:, 4] * cx + c[:, 5] * cy - c[:, 8],
+        )
+    inner = d >= 0.5
+    band = (d > -0.5) & ~inner
+    # band pairs: distances recomputed with autograd so positions get gradients; index_select rather than
+    # fancy indexing, since its backward is a fast index_add instead of an accumulating index_put
+    bf, bp = fid[band], pix[band]
+    bx, by = cx[band], cy[band]
+    cb = coef.index_select(0, bf)
+    db = torch.minimum(
+        torch.minimum(cb[:, 0] * bx + cb[:, 1] * by - cb[:, 6], cb[:, 2] * bx + cb[:, 3] * by - cb[:, 7]),
+        cb[:, 4] * bx + cb[:, 5] * by - cb[:, 8],
+    )
+    cov = (0.5 + db).clamp(0.0, 1.0).to(colors.dtype)
+    inf, inp = fid[inner], pix[inner]
+    npx = width * height
+    C = colors.shape[1]
+    total = torch.zeros(npx, device=dev, dtype=colors.dtype)
+    total = total.index_add(0, inp, torch.ones(len(inp), device=dev, dtype=colors.dtype))
+    total = total.index_add(0, bp, cov)
+    acc = torch.zeros(npx, C, device=dev, dtype=colors.dtype)
+    acc = acc.index_add(0, inp, colors.index_select(0, inf))
+    acc = acc.index_add(0, bp, cov[:, None] * colors.index_select(0, bf))
+    covered = total > 1e-6
+    out = torch.where(
+        covered[:, None], acc / total.clamp_min(1e-6)[:, None], torch.full_like(acc, float(background))
+    )
+    return out.reshape(height, width, C)
