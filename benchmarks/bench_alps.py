@@ -47,8 +47,10 @@ def _order(names: list[str], pals: list[str]) -> list[tuple[str, str]]:
     return [(n, pals[(i + k) % len(pals)]) for k in range(len(pals)) for i, n in enumerate(names)]
 
 
-def run(quick: bool = False, budget_s: float | None = None, log=None) -> str:
-    """The markdown section; `budget_s` stops starting new (image, palette) runs after that many seconds."""
+def run(quick: bool = False, budget_s: float | None = 720.0, log=None) -> str:
+    """The markdown section; `budget_s` stops starting new (image, palette) runs after that many seconds
+    (12 minutes by default, so the whole benchmark runner stays well under 30 minutes; run this module
+    as a script for all 80 pairs)."""
     from lowpoly.methods.alps import alps
 
     images = gallery_images()
@@ -68,7 +70,8 @@ def run(quick: bool = False, budget_s: float | None = None, log=None) -> str:
         if name not in cache:
             cache = {name: load_image(images[name])}
         img = cache[name]
-        pal = Palette([parse_hex(h) for h in palettes[pn]], pn)
+        # matched to the image's lightness range, as `lowpoly.stylize` does for every method
+        pal = Palette([parse_hex(h) for h in palettes[pn]], pn).matched(img)
         ref = pal.map_image(img, "soft")
         t = time.perf_counter()
         outs = alps(img, FACES, palette=pal, rng=np.random.default_rng(0), both=True)
