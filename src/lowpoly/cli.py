@@ -15,6 +15,10 @@ from .errors import InputError
 EPILOG_STYLIZE = """\
 examples:
   lowpoly stylize example:astronaut -o astronaut.svg
+  lowpoly stylize photo.jpg -o art.svg --method alps --faces 512 --palette borkfest
+  lowpoly stylize photo.jpg -o art.svg --method alps --symmetry --palette slowly
+  lowpoly stylize photo.jpg -o art.svg --method thinning --points 800 --contrast 8 --weights mask.png
+  lowpoly stylize photo.jpg -o art.svg --method artistic --faces 1000 --lambda 0.7
   lowpoly stylize photo.jpg -o art.svg -o art.png --faces 512 --palette borkfest
   lowpoly stylize photo.jpg -o art.svg --palette '#202215,#ca5a2e,#dfd785' --colors softmax
   lowpoly stylize photo.jpg -o art.json --palette auto:16 --seed 3 --size 1024
