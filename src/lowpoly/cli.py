@@ -61,16 +61,16 @@ def _positive_int(text: str) -> int:
     return v
 
 
-def _method_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
-    """Add every registered method's options; return {dest: [method names]}."""
-    from .methods import METHODS
-
+def _option_flags(parser: argparse.ArgumentParser, entries, label: str, convert=None) -> dict[str, list[str]]:
+    """Add the `Option`s of every registry entry (a method or a fabrication kind) as flags, one group per
+    entry labelled `label` + name; a flag shared by several entries is added once. Returns
+    {dest: [entry names]}, so a flag given for the wrong entry can be reported."""
     owners: dict[str, list[str]] = {}
     seen: set[str] = set()
-    for m in METHODS.values():
-        group = parser.add_argument_group(f"options of --method {m.name}")
-        for o in m.options:
-            owners.setdefault(o.dest, []).append(m.name)
+    for e in entries:
+        group = parser.add_argument_group(f"{label}{e.name}")
+        for o in e.options:
+            owners.setdefault(o.dest, []).append(e.name)
             if o.flag in seen:
                 continue
             seen.add(o.flag)
@@ -78,9 +78,16 @@ def _method_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
             if o.action:
                 kw["action"] = o.action
             else:
-                kw.update(type=o.type, metavar=o.metavar, choices=o.choices)
+                kw.update(type=convert(o.type) if convert else o.type, metavar=o.metavar, choices=o.choices)
             group.add_argument(o.flag, **kw)
     return owners
+
+
+def _method_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
+    """Add every registered method's options; return {dest: [method names]}."""
+    from .methods import METHODS
+
+    return _option_flags(parser, METHODS.values(), "options of --method ")
 
 
 def _add_stylize(sub) -> None:
@@ -242,22 +249,7 @@ def _kind_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
     """Add every fabrication kind's options; return {dest: [kind names]}."""
     from .fabricate import KINDS
 
-    owners: dict[str, list[str]] = {}
-    seen: set[str] = set()
-    for k in KINDS.values():
-        group = parser.add_argument_group(f"options of --as {k.name}")
-        for o in k.options:
-            owners.setdefault(o.dest, []).append(k.name)
-            if o.flag in seen:
-                continue
-            seen.add(o.flag)
-            kw = dict(dest=o.dest, default=None, help=f"{o.help} (default: {o.default})")
-            if o.action:
-                kw["action"] = o.action
-            else:
-                kw.update(type=_argtype(o.type), metavar=o.metavar, choices=o.choices)
-            group.add_argument(o.flag, **kw)
-    return owners
+    return _option_flags(parser, KINDS.values(), "options of --as ", _argtype)
 
 
 def _argtype(convert):
@@ -427,23 +419,44 @@ examples:
 
 
 def _add_compare(sub) -> None:
-    p = sub.add_parser("compare", help="run several methods on one image: a contact sheet with their metrics",
-                       description="Run several methods on one image and write a contact sheet (input + each "
-                       "result with faces, fairness, SA<10, overlaps, PSNR, SSIM, Oklab dE, time under it).",
-                       epilog=EPILOG_COMPARE, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "compare",
+        help="run several methods on one image: a contact sheet with their metrics",
+        description="Run several methods on one image and write a contact sheet (input + each "
+        "result with faces, fairness, SA<10, overlaps, PSNR, SSIM, Oklab dE, time under it).",
+        epilog=EPILOG_COMPARE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("input", help="image file or example:NAME")
-    p.add_argument("--methods", default="delaunay,lawonn", help="comma-separated registered methods "
-                   "(default: delaunay,lawonn)")
-    p.add_argument("-o", "--output", required=True, metavar="SHEET", help="contact sheet (.png .jpg .pdf .svg)")
-    p.add_argument("--faces", type=_positive_int, default=512, metavar="F", help="exact triangle count (default 512)")
-    p.add_argument("--palette", default=None, metavar="P", help="palette as in `lowpoly stylize` (default: none)")
+    p.add_argument(
+        "--methods",
+        default="delaunay,lawonn",
+        help="comma-separated registered methods (default: delaunay,lawonn)",
+    )
+    p.add_argument(
+        "-o", "--output", required=True, metavar="SHEET", help="contact sheet (.png .jpg .pdf .svg)"
+    )
+    p.add_argument(
+        "--faces", type=_positive_int, default=512, metavar="F", help="exact triangle count (default 512)"
+    )
+    p.add_argument(
+        "--palette", default=None, metavar="P", help="palette as in `lowpoly stylize` (default: none)"
+    )
     p.add_argument("--colors", choices=("argmax", "softmax", "mean"), default=None, help="color mode")
     p.add_argument("--seed", type=_positive_int, default=0, help="random seed (default 0)")
     p.add_argument("--size", type=_positive_int, default=512, metavar="PX", help="working size (default 512)")
-    p.add_argument("--clip-model", default=None, metavar="DIR",
-                   help="local CLIP folder for CLIPScore (or env LOWPOLY_CLIP_MODEL); never downloaded")
-    p.add_argument("--aesthetic-model", default=None, metavar="PTH",
-                   help="local LAION aesthetic predictor .pth (or env LOWPOLY_AESTHETIC_MODEL)")
+    p.add_argument(
+        "--clip-model",
+        default=None,
+        metavar="DIR",
+        help="local CLIP folder for CLIPScore (or env LOWPOLY_CLIP_MODEL); never downloaded",
+    )
+    p.add_argument(
+        "--aesthetic-model",
+        default=None,
+        metavar="PTH",
+        help="local LAION aesthetic predictor .pth (or env LOWPOLY_AESTHETIC_MODEL)",
+    )
     p.add_argument("--prompt", default=None, help="text for a text-image CLIPScore (needs --clip-model)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=_cmd_compare)
@@ -468,15 +481,28 @@ def _cmd_compare(args) -> int:
     if not args.quiet:
         for line in skipped:
             print(line, file=sys.stderr)
-    rows = compare(img, names, faces=args.faces, palette=args.palette, colors=args.colors, seed=args.seed,
-                   size=args.size, scorer=scorer, prompt=args.prompt)
-    title = f"{Path(str(args.input)).name} · F = {args.faces}" + (f" · palette {args.palette}" if args.palette else "")
+    rows = compare(
+        img,
+        names,
+        faces=args.faces,
+        palette=args.palette,
+        colors=args.colors,
+        seed=args.seed,
+        size=args.size,
+        scorer=scorer,
+        prompt=args.prompt,
+    )
+    title = f"{Path(str(args.input)).name} · F = {args.faces}" + (
+        f" · palette {args.palette}" if args.palette else ""
+    )
     contact_sheet(img, rows, args.output, title=title)
     if not args.quiet:
         for r in rows:
-            print(f"{r['method']:<10} {r['seconds']:7.2f} s  fairness {r['fairness']:.3f}  SA<10 {r['sa10']:5.1f} %  "
-                  f"overlaps {r['overlaps']}  PSNR {r['psnr']:.2f}  SSIM {r['ssim']:.3f}  dE {r['delta_e']:.2f}",
-                  file=sys.stderr)
+            print(
+                f"{r['method']:<10} {r['seconds']:7.2f} s  fairness {r['fairness']:.3f}  SA<10 {r['sa10']:5.1f} %  "
+                f"overlaps {r['overlaps']}  PSNR {r['psnr']:.2f}  SSIM {r['ssim']:.3f}  dE {r['delta_e']:.2f}",
+                file=sys.stderr,
+            )
         print(f"-> {args.output}", file=sys.stderr)
     return 0
 
