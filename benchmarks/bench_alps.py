@@ -47,9 +47,9 @@ def _order(names: list[str], pals: list[str]) -> list[tuple[str, str]]:
     return [(n, pals[(i + k) % len(pals)]) for k in range(len(pals)) for i, n in enumerate(names)]
 
 
-def run(quick: bool = False, budget_s: float | None = 720.0, log=None) -> str:
+def run(quick: bool = False, budget_s: float | None = 300.0, log=None) -> str:
     """The markdown section; `budget_s` stops starting new (image, palette) runs after that many seconds
-    (12 minutes by default, so the whole benchmark runner stays well under 30 minutes; run this module
+    (5 minutes by default, so the whole benchmark runner stays under 30 minutes; run this module
     as a script for all 80 pairs)."""
     from lowpoly.methods.alps import alps
 

@@ -23,6 +23,8 @@ from benchmarks.common import REPO, alps_result, gallery_images, gallery_palette
 IMG_DIR = REPO / "docs" / "img"
 FACES = 512
 CURVE_FACES = (128, 256, 512, 1024, 2048)
+
+
 def img_dir(quick: bool) -> Path:
     """docs/img for the full run; a scratch folder for --quick, so a quick run never replaces the committed
     figures."""
@@ -376,7 +378,7 @@ def time_vs_size(quick: bool) -> str:
             except Exception:
                 break
             data.setdefault(method, {})[s] = med
-            if first > 2 * SLOW_S:
+            if first > SLOW_S:
                 break  # the next size would take four times as long
     fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
     for method, d in data.items():

@@ -80,9 +80,15 @@ def quality(images: dict[str, np.ndarray]) -> str:
                     kw2["image"] = im
                 m = simplify(fine, 512, **kw2)
             qs.append(mesh_quality(m))
-        rows.append([label, statistics.mean(q["fairness"] for q in qs),
-                     statistics.mean(q["sa10"] for q in qs), min(q["min_angle"] for q in qs),
-                     min(q["min_area"] for q in qs)])
+        rows.append(
+            [
+                label,
+                statistics.mean(q["fairness"] for q in qs),
+                statistics.mean(q["sa10"] for q in qs),
+                min(q["min_angle"] for q in qs),
+                min(q["min_area"] for q in qs),
+            ]
+        )
     return (
         "### Triangle quality of the simplification (3000 → 512 faces)\n\n"
         + table(["variant", "fairness", "SA<10° (%)", "smallest angle (°)", "smallest area (px²)"], rows)
@@ -96,8 +102,14 @@ def _gh98_row(pimg: np.ndarray, cell: float, **kw) -> dict:
     m = gh98_mesh(pimg, 512, cell=cell, **kw)
     dt = time.perf_counter() - t
     q = mesh_quality(m)
-    return {"time": dt, "fairness": q["fairness"], "sa10": q["sa10"],
-            "overlaps": overlaps(m.vertices, m.faces), "faces": m.n_faces, "valid": m.is_valid()}
+    return {
+        "time": dt,
+        "fairness": q["fairness"],
+        "sa10": q["sa10"],
+        "overlaps": overlaps(m.vertices, m.faces),
+        "faces": m.n_faces,
+        "valid": m.is_valid(),
+    }
 
 
 def gh98_table(images: dict[str, np.ndarray], cell: float, configs: dict[str, dict]) -> str:
@@ -111,22 +123,43 @@ def gh98_table(images: dict[str, np.ndarray], cell: float, configs: dict[str, di
             res.append(r)
             if label == next(iter(configs)):
                 per_image.append([name, r["fairness"], r["sa10"], r["overlaps"], r["faces"], r["time"]])
-        summary.append([
-            label,
-            statistics.mean(r["fairness"] for r in res),
-            statistics.mean(r["sa10"] for r in res),
-            statistics.mean(r["overlaps"] for r in res),
-            f"{sum(r['overlaps'] > 0 for r in res)}/{len(res)}",
-            f"{sum(r['faces'] == 512 for r in res)}/{len(res)}",
-            statistics.median(r["time"] for r in res),
-        ])
-    summary.append(["ALPS paper, GH98 (libigl qslim)", PAPER_GH98["fairness"], PAPER_GH98["sa10"],
-                    PAPER_GH98["overlaps"], "15/15", "—", "—"])
+        summary.append(
+            [
+                label,
+                statistics.mean(r["fairness"] for r in res),
+                statistics.mean(r["sa10"] for r in res),
+                statistics.mean(r["overlaps"] for r in res),
+                f"{sum(r['overlaps'] > 0 for r in res)}/{len(res)}",
+                f"{sum(r['faces'] == 512 for r in res)}/{len(res)}",
+                statistics.median(r["time"] for r in res),
+            ]
+        )
+    summary.append(
+        [
+            "ALPS paper, GH98 (libigl qslim)",
+            PAPER_GH98["fairness"],
+            PAPER_GH98["sa10"],
+            PAPER_GH98["overlaps"],
+            "15/15",
+            "—",
+            "—",
+        ]
+    )
     first = next(iter(configs))
     return (
         "### gh98: the paper's Table 2 columns (F = 512)\n\n"
-        + table(["variant", "fairness", "SA<10° (%)", "overlapping faces / mesh", "meshes with overlaps",
-                 "exactly 512", "median time (s)"], summary)
+        + table(
+            [
+                "variant",
+                "fairness",
+                "SA<10° (%)",
+                "overlapping faces / mesh",
+                "meshes with overlaps",
+                "exactly 512",
+                "median time (s)",
+            ],
+            summary,
+        )
         + f"\n\nPer image, {first}:\n\n"
         + table(["image", "fairness", "SA<10° (%)", "overlapping faces", "faces", "time (s)"], per_image)
         + f"\n\nGrid of {cell:g}-px cells over each 512² gallery input (palette-mapped as in the paper); "

@@ -30,9 +30,14 @@ ours = color_mesh(simplify(fine, 512), img, "mean", None, "mean")
 flat = color_mesh(simplify(fine, 512, line_weight=0.0), img, "mean", None, "mean")
 plain = gh98_mesh(pimg, 512, cell=2)
 safe = gh98_mesh(pimg, 512, cell=2, safe=True)
-panels = [("input", None), ("Delaunay, 3000 faces", fine), ("simplify → 512 (line quadrics 1e-3)", ours),
-          ("simplify → 512, no line quadrics", flat), ("plain GH98 (safe=False), overlaps red", plain),
-          ("gh98 method (safe=True)", safe)]
+panels = [
+    ("input", None),
+    ("Delaunay, 3000 faces", fine),
+    ("simplify → 512 (line quadrics 1e-3)", ours),
+    ("simplify → 512, no line quadrics", flat),
+    ("plain GH98 (safe=False), overlaps red", plain),
+    ("gh98 method (safe=True)", safe),
+]
 fig, axes = plt.subplots(2, 3, figsize=(12, 8.4))
 for ax, (title, m) in zip(axes.ravel(), panels, strict=True):
     if m is None:

@@ -84,7 +84,13 @@ def gh98_mesh(
     "Garland-Heckbert 1998: pixel-grid mesh simplified by color-quadric edge collapse (baseline; inversion "
     "checks on so the result is valid)",
     options=(
-        Option("--cell", "cell", float, 1.0, "grid cell size in px of the initial mesh (larger = faster)"),
+        Option(
+            "--cell",
+            "cell",
+            float,
+            "2, halved until the grid has 4x the faces",
+            "grid cell size in px of the initial mesh (larger = faster)",
+        ),
         Option(
             "--color-scale",
             "color_scale",
@@ -103,8 +109,15 @@ def run(
     rng,
     progress=False,
     stat="mean",
-    cell=1.0,
+    cell=None,
     color_scale=COLOR_SCALE,
 ):
+    if cell is None:
+        # a 2-px grid is 4x faster to simplify than a 1-px one at the same F; refine it only where the
+        # face count needs a finer start
+        h, w = image.shape[:2]
+        cell = 2.0
+        while cell > 0.25 and 2 * np.ceil(w / cell) * np.ceil(h / cell) < 4 * faces:
+            cell /= 2
     mesh = gh98_mesh(image, faces, safe=True, cell=cell, color_scale=color_scale)
     return color_mesh(mesh, image, stat, palette, colors)
