@@ -33,7 +33,9 @@ def sheet(rows=ROWS, extra: dict | None = None) -> Image.Image:
         if name not in images:
             continue
         img = load_image(images[name])
-        pal = Palette([parse_hex(h) for h in palettes.get(pn, palettes[next(iter(palettes))])], pn)
+        pal = Palette([parse_hex(h) for h in palettes.get(pn, palettes[next(iter(palettes))])], pn).matched(
+            img
+        )
         outs = alps(img, 512, palette=pal, rng=np.random.default_rng(0), both=True, **(extra or {}))
         row = [img, render(outs["softmax"]), render(outs["argmax"])]
         svg = alps_result(name, pn)
