@@ -83,6 +83,22 @@ def _option_flags(parser: argparse.ArgumentParser, entries, label: str, convert=
     return owners
 
 
+def _chosen_options(args, entry, lookup, switch: str) -> dict:
+    """The registry options the user gave (see `_option_flags`), as keyword arguments for `entry`; a flag
+    that belongs to another method or kind is an InputError naming its owners."""
+    mine = {o.dest for o in entry.options}
+    options = {}
+    for dest, owners in args.owners.items():
+        value = getattr(args, dest, None)
+        if value is None or value is False:
+            continue
+        if dest not in mine:
+            flag = next(o.flag for n in owners for o in lookup(n).options if o.dest == dest)
+            raise InputError(f"{flag} is an option of {switch} {' or '.join(owners)}, not of {entry.name}")
+        options[dest] = value
+    return options
+
+
 def _method_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
     """Add every registered method's options; return {dest: [method names]}."""
     from .methods import METHODS
@@ -187,16 +203,7 @@ def _cmd_stylize(args) -> int:
         export.check_writable(o)
         export.format_of(o)
     method = get_method(args.method)
-    mine = {o.dest for o in method.options}
-    options = {}
-    for dest, owners in args.owners.items():
-        value = getattr(args, dest, None)
-        if value is None or value is False:
-            continue
-        if dest not in mine:
-            flag = next(o.flag for m in owners for o in get_method(m).options if o.dest == dest)
-            raise InputError(f"{flag} is an option of --method {' or '.join(owners)}, not of {args.method}")
-        options[dest] = value
+    options = _chosen_options(args, method, get_method, "--method")
     fab_dir = _fabricate_target(args)
     faces = args.faces
     if faces is None and not (method.faces_optional and options):
@@ -314,16 +321,7 @@ def _cmd_fabricate(args) -> int:
     check_width(args.width_mm)
     src = Path(args.mesh)
     out = check_out_dir(args.output or src.with_name(f"{src.stem}-{kind.name}"))
-    mine = {o.dest for o in kind.options}
-    options = {}
-    for dest, owners in args.owners.items():
-        value = getattr(args, dest, None)
-        if value is None or value is False:
-            continue
-        if dest not in mine:
-            flag = next(o.flag for k in owners for o in get_kind(k).options if o.dest == dest)
-            raise InputError(f"{flag} is an option of --as {' or '.join(owners)}, not of {kind.name}")
-        options[dest] = value
+    options = _chosen_options(args, kind, get_kind, "--as")
     if args.image is not None and kind.name != "crochet":
         raise InputError(f"--image is an option of --as crochet, not of {kind.name}")
     mesh = load(src)
