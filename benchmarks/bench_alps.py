@@ -122,8 +122,8 @@ def run(quick: bool = False, budget_s: float | None = 300.0, log=None) -> str:
         "## ALPS optimizer (`alps`) vs ALPS' results and baselines, F = 512",
         "",
         f"{len(per_image)} of {len(todo)} (image, palette) runs ({n_img} images, {n_pal} palettes); "
-        "512×512 inputs, loss on a 256² render, 250 steps, "
-        f"1 torch CPU thread. PSNR (dB) against the palette-mapped input.",
+        "512×512 inputs, loss on a 256² render, 250 steps + 100 argmax refinement steps (both versions from "
+        f"one run), 1 torch CPU thread. PSNR (dB) against the palette-mapped input.",
         "",
         table(
             ["result", "n", "faces", "fairness", "SA<10° %", "faces < 0.5 px²", "overlapping faces", "PSNR"],

@@ -34,9 +34,12 @@ def test_exact_faces_valid_and_in_palette_after_every_step():
         mesh.validate()
         seen.append(mesh.n_faces)
 
-    m = alps(_image(), 60, palette=PAL, steps=16, rng=np.random.default_rng(0), callback=check)
+    m = alps(
+        _image(), 60, palette=PAL, steps=16, refine_steps=6, rng=np.random.default_rng(0), callback=check
+    )
     assert m.n_faces == 60 and m.is_valid()
-    assert len(seen) == 16 and seen[0] > 60 and seen[-1] == 60  # fine to coarse, ending at F
+    # fine to coarse, ending at F, then the argmax refinement at F
+    assert len(seen) == 16 + 6 and seen[0] > 60 and seen[-1] == 60
     assert palette_membership(m) == 1.0
     assert overlaps(m.vertices, m.faces) == 0
     assert m.meta["alps"]["faces_under_min_angle"] >= 0
@@ -65,6 +68,7 @@ def test_adversarial_guidance_never_breaks_the_mesh():
         50,
         palette=PAL,
         steps=20,
+        refine_steps=10,  # the adversary has no target image: the refinement keeps the field's argmax
         rng=np.random.default_rng(2),
         guidance=_Adversary(),
         callback=check,
@@ -73,15 +77,17 @@ def test_adversarial_guidance_never_breaks_the_mesh():
 
 
 def test_same_seed_same_result_and_other_seed_differs():
-    a = stylize(_image(), method="alps", faces=40, palette="slowly", seed=3, steps=6)
-    b = stylize(_image(), method="alps", faces=40, palette="slowly", seed=3, steps=6)
-    c = stylize(_image(), method="alps", faces=40, palette="slowly", seed=4, steps=6)
+    a = stylize(_image(), method="alps", faces=40, palette="slowly", seed=3, steps=6, refine_steps=8)
+    b = stylize(_image(), method="alps", faces=40, palette="slowly", seed=3, steps=6, refine_steps=8)
+    c = stylize(_image(), method="alps", faces=40, palette="slowly", seed=4, steps=6, refine_steps=8)
     assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.colors, b.colors)
     assert not np.array_equal(a.vertices, c.vertices)
 
 
 def test_symmetry_is_exact():
-    m = alps(_image(), 60, palette=PAL, steps=10, symmetry=True, rng=np.random.default_rng(0))
+    m = alps(
+        _image(), 60, palette=PAL, steps=10, refine_steps=10, symmetry=True, rng=np.random.default_rng(0)
+    )
     m.validate()
     assert m.n_faces == 60
     W = m.width
@@ -96,7 +102,7 @@ def test_symmetry_is_exact():
 
 
 def test_grid_keeps_the_eulerian_property_and_moves():
-    m = alps(_image(), 72, palette=PAL, steps=12, grid=True, rng=np.random.default_rng(0))
+    m = alps(_image(), 72, palette=PAL, steps=12, refine_steps=10, grid=True, rng=np.random.default_rng(0))
     m.validate()
     assert m.n_faces == 72
     odd = np.flatnonzero(vertex_degrees(m.faces, m.n_vertices) % 2)
@@ -109,7 +115,7 @@ def test_circle_ring_stays_fixed():
     from lowpoly.optimize.modes import circle_mesh, ring_size
 
     m0, locked = circle_mesh(64, 64, 200, np.random.default_rng(7))
-    m = alps(_image(), 200, palette=PAL, steps=8, circle=True, rng=np.random.default_rng(0))
+    m = alps(_image(), 200, palette=PAL, steps=8, refine_steps=10, circle=True, rng=np.random.default_rng(0))
     m.validate()
     assert m.n_faces == 200
     r = np.hypot(m.vertices[:, 0] - 32, m.vertices[:, 1] - 32)
@@ -127,7 +133,9 @@ def test_density_map_and_bad_options(tmp_path):
     d[:, :16] = 255
     path = tmp_path / "d.png"
     Image.fromarray(d).save(path)
-    m = alps(_image(), 50, palette=PAL, steps=4, density=str(path), rng=np.random.default_rng(0))
+    m = alps(
+        _image(), 50, palette=PAL, steps=4, refine_steps=2, density=str(path), rng=np.random.default_rng(0)
+    )
     assert m.n_faces == 50
     left = (m.vertices[:, 0] < 32).sum()
     assert left > (m.vertices[:, 0] > 32).sum()
@@ -135,6 +143,8 @@ def test_density_map_and_bad_options(tmp_path):
         alps(_image(), 50, palette=PAL, steps=2, grid=True, circle=True)
     with pytest.raises(InputError):
         alps(_image(), 50, palette=PAL, steps=2, density=str(tmp_path / "missing.png"))
+    with pytest.raises(InputError, match="refine-steps"):
+        alps(_image(), 50, palette=PAL, steps=2, refine_steps=-1)
 
 
 def test_cli(tmp_path):
@@ -161,6 +171,8 @@ def test_cli(tmp_path):
             "40",
             "--steps",
             "4",
+            "--refine-steps",
+            "3",
             "--palette",
             "slowly",
             "-q",

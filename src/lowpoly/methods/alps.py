@@ -81,6 +81,7 @@ def alps(
     cpu_threads: int | None = 1,
     callback=None,
     both: bool = False,
+    refine_steps: int = 100,
 ) -> Mesh:
     """An ALPS low-poly mesh of exactly `faces` faces over `image` (float sRGB, H×W×3).
 
@@ -88,13 +89,17 @@ def alps(
     default `lowpoly.simplify.simplify`. See the module docstring for the modes. `cpu_threads` bounds
     torch's CPU threads during the run (1 by default: the steps are small, and on a shared CPU more threads
     spin against other processes; None keeps torch's setting). With `both` the result is a dict of the
-    'softmax' and 'argmax' meshes of the same run (Sec. 3.2)."""
+    'softmax' and 'argmax' meshes of the same run (Sec. 3.2). `refine_steps` more steps refine the argmax
+    version's positions for exact palette colors (`lowpoly.optimize.refine`; 0 = the paper's plain argmax
+    of the field on the softmax geometry)."""
     import torch
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
         raise InputError("choose at most one of --symmetry, --grid and --circle")
     if not isinstance(steps, int) or steps < 0:
         raise InputError(f"--steps must be a whole number >= 0, got {steps!r}")
+    if not isinstance(refine_steps, int) or refine_steps < 0:
+        raise InputError(f"--refine-steps must be a whole number >= 0, got {refine_steps!r}")
     rng = rng or np.random.default_rng(0)
     seed = int(rng.integers(2**31))
     threads = torch.get_num_threads()
@@ -104,25 +109,26 @@ def alps(
         outs = _alps(
             image,
             faces,
-            palette,
-            colors,
-            rng,
-            seed,
-            progress,
-            steps,
-            symmetry,
-            grid,
-            circle,
-            density,
-            gamma,
-            ratio,
-            render_size,
-            fairness,
-            min_angle,
-            device,
-            guidance,
-            simplify,
-            callback,
+            palette=palette,
+            colors=colors,
+            rng=rng,
+            seed=seed,
+            progress=progress,
+            steps=steps,
+            symmetry=symmetry,
+            grid=grid,
+            circle=circle,
+            density=density,
+            gamma=gamma,
+            ratio=ratio,
+            render_size=render_size,
+            fairness=fairness,
+            min_angle=min_angle,
+            device=device,
+            guidance=guidance,
+            simplify=simplify,
+            callback=callback,
+            refine_steps=refine_steps if (both or colors == "argmax") else 0,
         )
     finally:
         torch.set_num_threads(threads)
@@ -134,6 +140,7 @@ def alps(
 def _alps(
     image,
     faces,
+    *,
     palette,
     colors,
     rng,
@@ -153,6 +160,7 @@ def _alps(
     guidance,
     simplify,
     callback,
+    refine_steps,
 ):
     import torch
 
@@ -224,13 +232,15 @@ def _alps(
         device=device,
         progress=progress,
         callback=callback,
+        refine_steps=refine_steps,
     )
     outs = {}
     keep = palette is not None
     for mode in ("softmax", "argmax"):
-        idx = res.argmax
-        cols = pal.colors[idx] if mode == "argmax" else res.softmax
-        out = res.mesh.replace(
+        hard = mode == "argmax"
+        idx = res.argmax if hard else res.field_argmax
+        cols = pal.colors[idx] if hard else res.softmax
+        out = (res.argmax_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
         )
         if symmetry:
@@ -240,6 +250,7 @@ def _alps(
         sharp = int((np.degrees(out.angles.min(axis=1)) < min_angle - 1e-6).sum())
         out.meta["alps"] = {
             "steps": steps,
+            "refine_steps": refine_steps if hard else 0,
             "loss": res.history[-1][0] if res.history else None,
             "faces_under_min_angle": sharp,
             "min_angle": min_angle,
@@ -253,6 +264,13 @@ def _alps(
     "ALPS optimizer: stippled Delaunay, color field, safe gradient steps, fine-to-coarse simplification",
     options=(
         Option("--steps", "steps", int, 250, "optimization steps"),
+        Option(
+            "--refine-steps",
+            "refine_steps",
+            int,
+            100,
+            "extra steps fitting the argmax version's geometry to exact palette colors (0: paper's argmax)",
+        ),
         Option("--symmetry", "symmetry", None, False, "exact vertical mirror symmetry", action="store_true"),
         Option(
             "--grid",

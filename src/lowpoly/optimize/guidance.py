@@ -83,6 +83,7 @@ class ImageGuidance:
     def __init__(
         self, target: torch.Tensor, scales=(1, 2, 4, 8), edge_weight: float = 0.5, edge_scale: int = 2
     ):
+        self.image = target.float()  # sRGB, read by the argmax refinement (lowpoly.optimize.refine)
         self.scales = tuple(int(s) for s in scales)
         self.edge_weight = float(edge_weight)
         self.edge_scale = int(edge_scale)

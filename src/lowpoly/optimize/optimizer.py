@@ -51,12 +51,15 @@ class Weights:
 
 @dataclass
 class Result:
-    """The optimized mesh (softmax colors, argmax palette indices) and a log of the run."""
+    """The optimized mesh with its softmax colors, the argmax version (its own positions when refined, see
+    `lowpoly.optimize.refine`) with its palette indices, and a log of the run."""
 
     mesh: Mesh
     softmax: np.ndarray
     argmax: np.ndarray
     history: list = field(default_factory=list)
+    argmax_mesh: Mesh | None = None
+    field_argmax: np.ndarray | None = None  # the field's argmax on the softmax geometry
 
 
 def schedule(start: int, end: int, steps: int, rounds: int, until: float = 0.6) -> dict[int, int]:
@@ -157,6 +160,8 @@ def optimize(
     device: str | torch.device = "cpu",
     progress: bool = False,
     callback=None,
+    refine_steps: int = 0,
+    refine_fairness: float = 0.905,
 ) -> Result:
     """Optimize `mesh` (and the color field) under `guidance` down to exactly `faces` faces.
 
@@ -200,6 +205,9 @@ def optimize(
         Show a tqdm bar with the loss and the face count.
     callback : callable, optional
         ``callback(step, mesh)`` after every step with the current (uncolored) mesh, e.g. to check it.
+    refine_steps, refine_fairness : int, float
+        Steps of the argmax refinement after the main loop (`lowpoly.optimize.refine`; 0: the argmax
+        version is the field's argmax on the softmax geometry, as in the paper) and its mean-fairness target.
     """
     weights = weights or Weights()
     dev = torch.device(device)
@@ -227,7 +235,7 @@ def optimize(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=steps, desc="alps", unit="step", leave=False)
+        bar = tqdm(total=steps + refine_steps, desc="alps", unit="step", leave=False)
     for step in range(steps):
         if step in plan:
             with torch.no_grad():
@@ -286,11 +294,40 @@ def optimize(
         if bar is not None:
             bar.set_postfix(loss=f"{history[-1][0]:.4g}", faces=state.mesh.n_faces * (2 if mirror else 1))
             bar.update(1)
-    if bar is not None:
-        bar.close()
     with torch.no_grad():
         bc = _barycenters(Vp.detach(), state.faces, domain)
         soft = np.clip(color_field.colors(bc).double().cpu().numpy(), 0, 1)
         idx = color_field.argmax(bc).cpu().numpy()
     out = state.mesh.replace(vertices=Vp.detach().cpu().numpy(), colors=soft, palette_index=None)
-    return Result(out, soft, idx, history)
+    hard, field_idx = out, idx
+    if refine_steps > 0:
+        from .refine import refine  # noqa: PLC0415  (refine imports this module's helpers)
+
+        def on_step(k, g, V):
+            history.append((g, state.mesh.n_faces))
+            if callback is not None:
+                callback(steps + k, state.mesh.replace(vertices=V.detach().cpu().numpy()))
+            if bar is not None:
+                bar.set_postfix(loss=f"{g:.4g}", faces=state.mesh.n_faces * (2 if mirror else 1))
+                bar.update(1)
+
+        Vh, idx = refine(
+            state,
+            Vp,
+            color_field,
+            guidance,
+            steps=refine_steps,
+            scale=scale,
+            size=size,
+            domain=domain,
+            lr=lr,
+            border_weight=weights.border,
+            min_area=min_area,
+            min_angle=min_ang,
+            fairness=refine_fairness,
+            on_step=on_step,
+        )
+        hard = state.mesh.replace(vertices=Vh.cpu().numpy(), colors=soft, palette_index=None)
+    if bar is not None:
+        bar.close()
+    return Result(out, soft, idx, history, hard, field_idx)

@@ -15,7 +15,7 @@ Examples
 >>> f = torch.tensor([[0, 1, 2], [0, 2, 3]])
 >>> c = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 >>> img = rasterize(v, f, c, 8, 8)
->>> tuple(img.shape), round(float(img.sum(dim=2).mean()), 6)
+>>> tuple(img.shape), round(float(img.detach().sum(dim=2).mean()), 6)
 ((8, 8, 3), 1.0)
 """
 

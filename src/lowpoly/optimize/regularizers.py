@@ -41,3 +41,11 @@ def border_loss(
     if len(index) == 0:
         return vertices.sum() * 0.0
     return ((vertices[index, axis] - value) ** 2).sum()
+
+
+def mean_fairness(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
+    """Differentiable mean over faces of 4·√3·area / (a² + b² + c²) (1 = equilateral; `lowpoly.metrics`)."""
+    tri = vertices.index_select(0, faces.reshape(-1)).reshape(-1, 3, 2)
+    e = tri.roll(-1, dims=1) - tri
+    area = 0.5 * (e[:, 0, 0] * (-e[:, 2, 1]) - e[:, 0, 1] * (-e[:, 2, 0]))
+    return (4.0 * math.sqrt(3.0) * area / (e**2).sum((1, 2)).clamp_min(1e-12)).mean()
