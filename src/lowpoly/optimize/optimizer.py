@@ -121,6 +121,22 @@ class _State:
         out[hold] = prev[hold]
         return out
 
+    def border_loss(self, V: torch.Tensor) -> torch.Tensor:
+        """The soft border term of Eq. 5 for positions `V` of this topology."""
+        return border_loss(V, self.b_idx, self.b_ax, self.b_val)
+
+    def safe_update(self, V: torch.Tensor, loss: torch.Tensor, optimizers, min_area: float, min_angle: float):
+        """One gradient step of `optimizers` on `loss`, after which `V` is projected (`project`) and cut back
+        by the line search (`safe_step`): every iterate stays a valid tiling."""
+        for opt in optimizers:
+            opt.zero_grad()
+        loss.backward()
+        prev = V.detach().clone()
+        for opt in optimizers:
+            opt.step()
+        with torch.no_grad():
+            V.copy_(safe_step(prev, self.project(prev, V.detach()), self.faces, min_area, min_angle))
+
 
 def _render(state: _State, V: torch.Tensor, colors: torch.Tensor, scale: float, size: tuple[int, int]):
     w, h = size
@@ -236,6 +252,15 @@ def optimize(
         from tqdm import tqdm
 
         bar = tqdm(total=steps + refine_steps, desc="alps", unit="step", leave=False)
+
+    def report(step, g, V):  # log, check and show one step (main loop and refinement alike)
+        history.append((g, state.mesh.n_faces))
+        if callback is not None:
+            callback(step, state.mesh.replace(vertices=V.detach().cpu().numpy()))
+        if bar is not None:
+            bar.set_postfix(loss=f"{g:.4g}", faces=state.mesh.n_faces * (2 if mirror else 1))
+            bar.update(1)
+
     for step in range(steps):
         if step in plan:
             with torch.no_grad():
@@ -276,24 +301,11 @@ def optimize(
         loss = (
             g
             + weights.fairness * fairness_loss(Vp, state.faces)
-            + weights.border * border_loss(Vp, state.b_idx, state.b_ax, state.b_val)
+            + weights.border * state.border_loss(Vp)
             + weights.palette * color_field.palette_loss()
         )
-        opt_v.zero_grad()
-        opt_f.zero_grad()
-        loss.backward()
-        prev = Vp.detach().clone()
-        opt_v.step()
-        opt_f.step()
-        with torch.no_grad():
-            proposal = state.project(prev, Vp.detach())
-            Vp.copy_(safe_step(prev, proposal, state.faces, min_area, min_ang))
-        history.append((float(g.detach()), state.mesh.n_faces))
-        if callback is not None:
-            callback(step, state.mesh.replace(vertices=Vp.detach().cpu().numpy()))
-        if bar is not None:
-            bar.set_postfix(loss=f"{history[-1][0]:.4g}", faces=state.mesh.n_faces * (2 if mirror else 1))
-            bar.update(1)
+        state.safe_update(Vp, loss, (opt_v, opt_f), min_area, min_ang)
+        report(step, float(g.detach()), Vp)
     with torch.no_grad():
         bc = _barycenters(Vp.detach(), state.faces, domain)
         soft = np.clip(color_field.colors(bc).double().cpu().numpy(), 0, 1)
@@ -302,14 +314,6 @@ def optimize(
     hard, field_idx = out, idx
     if refine_steps > 0:
         from .refine import refine  # noqa: PLC0415  (refine imports this module's helpers)
-
-        def on_step(k, g, V):
-            history.append((g, state.mesh.n_faces))
-            if callback is not None:
-                callback(steps + k, state.mesh.replace(vertices=V.detach().cpu().numpy()))
-            if bar is not None:
-                bar.set_postfix(loss=f"{g:.4g}", faces=state.mesh.n_faces * (2 if mirror else 1))
-                bar.update(1)
 
         Vh, idx = refine(
             state,
@@ -325,7 +329,7 @@ def optimize(
             min_area=min_area,
             min_angle=min_ang,
             fairness=refine_fairness,
-            on_step=on_step,
+            on_step=lambda k, g, V: report(steps + k, g, V),
         )
         hard = state.mesh.replace(vertices=Vh.cpu().numpy(), colors=soft, palette_index=None)
     if bar is not None:

@@ -33,8 +33,8 @@ import torch
 
 from ..color.faces import face_colors
 from ..mesh import Mesh
-from .line_search import safe_step
-from .regularizers import border_loss, mean_fairness
+from .modes import mirror as mirrored
+from .regularizers import mean_fairness
 
 
 def palette_assignment(
@@ -51,14 +51,9 @@ def palette_assignment(
     `vertices` are in a `width` × `height` domain, `target` is any resolution of it. With `mirror` the mesh is
     the left half of a symmetric result (the domain is 2·width wide) and a face and its mirror twin share
     one color, chosen over the pixels of both."""
-    v = np.asarray(vertices, np.float64)
-    f = np.asarray(faces, np.int64)
-    n = len(f)
-    if mirror:
-        v = np.concatenate([v, np.stack([2.0 * width - v[:, 0], v[:, 1]], 1)])
-        f = np.concatenate([f, (f + len(vertices))[:, [0, 2, 1]]])
-        width = 2.0 * width
-    mean = face_colors(Mesh(v, f, width, height), target, "mean")
+    mesh = Mesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int64), width, height)
+    n = mesh.n_faces
+    mean = face_colors(mirrored(mesh) if mirror else mesh, target, "mean")
     if mirror:  # twins have mirrored shapes, so (up to a pixel) equal pixel counts
         mean = 0.5 * (mean[:n] + mean[n:])
     pal = np.asarray(palette, np.float64)
@@ -122,13 +117,8 @@ def refine(
         if target is not None and pixel_weight > 0:
             g = g + pixel_weight * ((img - target) ** 2).mean()
         q = mean_fairness(V, state.faces)
-        loss = g + lam * (1.0 - q) + border_weight * border_loss(V, state.b_idx, state.b_ax, state.b_val)
-        opt.zero_grad()
-        loss.backward()
-        prev = V.detach().clone()
-        opt.step()
-        with torch.no_grad():
-            V.copy_(safe_step(prev, state.project(prev, V.detach()), state.faces, min_area, min_angle))
+        loss = g + lam * (1.0 - q) + border_weight * state.border_loss(V)
+        state.safe_update(V, loss, (opt,), min_area, min_angle)
         # dual ascent on the fairness weight: up while the mean fairness is under the target, down above
         lam = min(1.0, max(1e-4, lam * math.exp(10.0 * (goal - float(q.detach())))))
         if on_step is not None:
