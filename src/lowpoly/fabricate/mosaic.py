@@ -171,15 +171,18 @@ def _color(text: str) -> str:
     return to_hex(parse_hex(text))
 
 
+# shared with the stencil kind
+CUT_COLOR = Option(
+    "--cut-color",
+    "cut_color",
+    _color,
+    "#ff0000",
+    "stroke color of cut lines (laser: red = cut)",
+    metavar="HEX",
+)
+
 OPTIONS = (
-    Option(
-        "--cut-color",
-        "cut_color",
-        _color,
-        "#ff0000",
-        "stroke color of cut lines (laser: red = cut)",
-        metavar="HEX",
-    ),
+    CUT_COLOR,
     Option(
         "--engrave-color",
         "engrave_color",

@@ -34,7 +34,7 @@ from ..mesh import Mesh
 from ..methods.registry import Option
 from . import common as C
 from . import register
-from .mosaic import HAIRLINE_MM, _color
+from .mosaic import CUT_COLOR, HAIRLINE_MM, _color
 
 
 @dataclass
@@ -179,14 +179,7 @@ OPTIONS = (
         "stencil: smallest hole worth cutting (inscribed circle diameter)",
         metavar="MM",
     ),
-    Option(
-        "--cut-color",
-        "cut_color",
-        _color,
-        "#ff0000",
-        "stroke color of cut lines (laser: red = cut)",
-        metavar="HEX",
-    ),
+    CUT_COLOR,
 )
 
 
