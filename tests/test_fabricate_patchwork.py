@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from lowpoly.fabricate import crochet, fabricate, patchwork
@@ -17,6 +17,7 @@ from .fabricate_meshes import grid_mesh, random_mesh
 
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 10_000), seam=st.floats(0.5, 20.0), smooth=st.booleans())
+@example(seed=55, seam=9.0, smooth=False)  # q lands 1.003e-6 mm outside: GEOS rounding, within `tol`
 def test_pieces_are_patches_grown_by_exactly_the_seam(seed, seam, smooth):
     m = random_mesh(seed, smooth=smooth)
     limit = 2.0
@@ -52,7 +53,7 @@ def test_pieces_are_patches_grown_by_exactly_the_seam(seed, seam, smooth):
             if poly.distance(q) >= seam - 1e-9:  # not folded back into a concave corner
                 # on the cut line, unless a neighbouring corner's (trimmed) mitre covers it: with a large
                 # allowance on a small patch that happens, and then q is within the mitre's reach
-                if cut.boundary.distance(q) >= 1e-6:
+                if cut.boundary.distance(q) >= tol:  # the same GEOS tolerance as checks (1)–(3)
                     assert cut.contains(q)
                     reach = np.linalg.norm(ext[:-1] - np.array([q.x, q.y]), axis=1).min()
                     assert reach <= limit * seam * 1.5
