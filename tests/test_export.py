@@ -49,10 +49,12 @@ def test_svg_round_trip(art, tmp_path):
 def test_svg_layers_and_seams(art):
     text = svg.to_svg(art)
     n_layers = text.count('inkscape:groupmode="layer"')
-    assert n_layers == len(np.unique(art.palette_index))
-    assert text.count("<path") == art.n_faces and "stroke=" in text
+    assert n_layers == 1 + len(np.unique(art.palette_index))  # the seam underlay, then one per color
+    n_regions = text.count('lowpoly:role="region"')
+    assert n_regions == len(np.unique(art.palette_index))  # one merged path per color
+    assert text.count("<path") == art.n_faces + n_regions and "stroke=" in text
     cut = svg.to_svg(art, seams=False)
-    assert "stroke" not in cut
+    assert "stroke" not in cut and cut.count("<path") == art.n_faces
 
 
 def test_svg_renders_like_our_rasterizer(art):

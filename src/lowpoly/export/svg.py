@@ -1,10 +1,19 @@
-"""SVG export (one path per triangle, one Inkscape layer per palette color) and SVG import (any SVG whose
-paths are triangles: ours, or other tools' such as ALPS' published results).
+"""SVG export and import.
 
-Neighbouring triangles drawn edge to edge show faint hairline seams in most viewers (each edge is
-anti-aliased against the background). By default every path is also stroked in its own fill color with a
-0.5 px round-joined stroke, which closes the seams on screen; ``seams=False`` writes the exact geometry only,
-for cutting machines.
+The SVG is seamless by construction. Two triangles drawn edge to edge each anti-alias their shared edge
+against whatever lies below, so a plain triangle SVG shows see-through hairlines between same-colored faces
+in every real renderer. We write, bottom to top:
+
+1. a locked ``regions`` layer: each color's faces merged into one path (``shapely.coverage_union_all``,
+   exact on a valid mesh), stroked in its own color so neighbouring regions overlap by half a stroke —
+   every pixel is covered opaquely, and a same-color area has no inner edge at all;
+2. one editable Inkscape layer per palette color holding one path per triangle (exact geometry), which
+   decides the color boundaries.
+
+``seams=False`` writes the exact triangles only (no underlay, no strokes), for cutting machines. The
+document has a ``<title>``, the Inkscape/sodipodi namespaces, a ``sodipodi:namedview`` with the document
+units, and width/height with units: px by default, or millimetres (``width_mm``) with the viewBox kept in
+image pixels.
 
 Examples
 --------
@@ -20,7 +29,7 @@ Examples
 from __future__ import annotations
 
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
+from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
@@ -30,12 +39,14 @@ from ..geometry import boundary_edges
 from ..mesh import Mesh
 from ..triangulate.delaunay import orient
 
-_LOWPOLY_NS = "https://lowpoly.invalid/ns"
+LOWPOLY_NS = "https://lowpoly.invalid/ns"
 _NS = (
     'xmlns="http://www.w3.org/2000/svg" '
     'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" '
-    f'xmlns:lowpoly="{_LOWPOLY_NS}"'
+    'xmlns:sodipodi="http://sodipodi.sourceforge.net/DTD/sodipodi-0.dtd" '
+    f'xmlns:lowpoly="{LOWPOLY_NS}"'
 )
+REGION_STROKE = 1.5  # px: neighbouring regions overlap by half of it, so no pixel is left part-covered
 
 
 def _num(x: float) -> str:
@@ -59,41 +70,126 @@ def _layers(mesh: Mesh) -> list[tuple[str, int | None, np.ndarray]]:
     return [("faces", None, np.arange(mesh.n_faces))]
 
 
-def to_svg(mesh: Mesh, seams: bool = True, stroke_width: float = 0.5) -> str:
-    """The SVG document as text (pixel units; width/height = the mesh domain)."""
+def _region_paths(mesh: Mesh) -> list[tuple[str, str]]:
+    """(hex color, path data) of every color's merged region (holes and separate parts as subpaths)."""
+    import shapely
+
+    hexes = np.array([to_hex(c) for c in mesh.colors])
+    tri = mesh.vertices[mesh.faces]
+    polys = shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1))
+    out = []
+    for hx in dict.fromkeys(hexes.tolist()):  # colors in order of first face
+        region = shapely.coverage_union_all(polys[hexes == hx])
+        rings = [r for p in getattr(region, "geoms", [region]) for r in (p.exterior, *p.interiors)]
+        d = "".join(
+            "M" + "L".join(f"{_num(x)},{_num(y)}" for x, y in np.asarray(r.coords)[:-1]) + "Z" for r in rings
+        )
+        out.append((hx, d))
+    return out
+
+
+def _title(mesh: Mesh) -> str:
+    meta = mesh.meta or {}
+    parts = [f"lowpoly: {mesh.n_faces} triangles"]
+    if meta.get("method"):
+        parts.append(f"method {meta['method']}")
+    if mesh.palette is not None:
+        parts.append(f"palette {mesh.palette.name}")
+    return ", ".join(parts)
+
+
+def to_svg(mesh: Mesh, seams: bool = True, width_mm: float | None = None, title: str | None = None) -> str:
+    """The SVG document as text; user units are image pixels (the viewBox is the mesh domain).
+
+    `width_mm` writes width and height in millimetres (the aspect ratio kept), otherwise in px."""
     v = mesh.vertices
     w, h = _num(mesh.width), _num(mesh.height)
-    head = [f'<svg {_NS} width="{w}" height="{h}" viewBox="0 0 {w} {h}">']
+    if width_mm is None:
+        size, units = f'width="{w}px" height="{h}px"', "px"
+    else:
+        if not np.isfinite(width_mm) or width_mm <= 0:
+            raise InputError(f"the SVG width must be a positive number of mm, got {width_mm!r}")
+        hmm = width_mm * mesh.height / mesh.width
+        size, units = f'width="{_num(width_mm)}mm" height="{_num(hmm)}mm"', "mm"
+    head = [
+        f'<svg {_NS} version="1.1" {size} viewBox="0 0 {w} {h}">',
+        f"<title>{escape(title or _title(mesh))}</title>",
+        f'<sodipodi:namedview id="namedview" inkscape:document-units="{units}" pagecolor="#ffffff"/>',
+    ]
     if mesh.palette is not None:
         head.append(
             f"<metadata><lowpoly:palette name={quoteattr(mesh.palette.name)} "
             f'colors="{",".join(mesh.palette.hex)}"/></metadata>'
         )
     body = []
+    if seams:
+        body.append(
+            '<g id="regions" inkscape:groupmode="layer" inkscape:label="regions (seam underlay)" '
+            f'sodipodi:insensitive="true" lowpoly:role="regions" stroke-width="{_num(REGION_STROKE)}" '
+            'stroke-linejoin="round">'
+        )
+        for hx, d in _region_paths(mesh):
+            body.append(f'<path lowpoly:role="region" fill="{hx}" stroke="{hx}" fill-rule="evenodd" d="{d}"/>')
+        body.append("</g>")
     for label, k, idx in _layers(mesh):
         attrs = f'inkscape:groupmode="layer" inkscape:label={quoteattr(label)}'
         if k is not None:
             attrs += f' lowpoly:palette-index="{k}"'
-        if seams:
-            attrs += f' stroke-width="{_num(stroke_width)}" stroke-linejoin="round"'
         body.append(f"<g {attrs}>")
         for f in idx:
             a, b, c = v[mesh.faces[f]]
-            col = to_hex(mesh.colors[f])
-            stroke = f' stroke="{col}"' if seams else ""
             body.append(
-                f'<path fill="{col}"{stroke} d="M{_num(a[0])},{_num(a[1])}L{_num(b[0])},{_num(b[1])}'
+                f'<path fill="{to_hex(mesh.colors[f])}" d="M{_num(a[0])},{_num(a[1])}L{_num(b[0])},{_num(b[1])}'
                 f'L{_num(c[0])},{_num(c[1])}Z"/>'
             )
         body.append("</g>")
     return "\n".join(head + body + ["</svg>\n"])
 
 
-def save(mesh: Mesh, path, seams: bool = True, **_) -> None:
-    Path(path).write_text(to_svg(mesh, seams=seams))
+def dumps(mesh: Mesh, seams: bool = True, width_mm: float | None = None, **_) -> bytes:
+    return to_svg(mesh, seams=seams, width_mm=width_mm).encode()
+
+
+def save(mesh: Mesh, path, seams: bool = True, width_mm: float | None = None, **_) -> None:
+    Path(path).write_bytes(dumps(mesh, seams=seams, width_mm=width_mm))
 
 
 # -- import ------------------------------------------------------------------------------------------------
+_ROLE = f"{{{LOWPOLY_NS}}}role"
+
+
+def _source_bytes(source) -> tuple[bytes, str]:
+    """(the document's bytes, a name for messages) of a path, bytes or a binary/text file object."""
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        return bytes(source), "the SVG data"
+    if hasattr(source, "read"):
+        data = source.read()
+        return (data.encode() if isinstance(data, str) else bytes(data)), "the SVG stream"
+    p = Path(source)
+    try:
+        return p.read_bytes(), repr(str(p))
+    except OSError as e:
+        raise InputError(f"cannot read {str(p)!r}: {e.strerror or e}") from None
+
+
+def read_palette(data: bytes) -> Palette | None:
+    """The palette in our metadata, found with an XML parser by namespace (not by prefix or attribute
+    order, which an editor such as Inkscape may change on re-save); None when there is none."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError:
+        return None
+    el = root.find(f".//{{{LOWPOLY_NS}}}palette")
+    if el is None or not el.get("colors"):
+        return None
+    try:
+        return Palette([parse_hex(h.strip()) for h in el.get("colors").split(",")], el.get("name", "custom"))
+    except (InputError, ValueError):
+        return None
+
+
 def _weld(points: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Merge points closer than `tol` (union-find over KD-tree pairs); (unique points, index per input)."""
     from scipy.sparse import coo_matrix
@@ -115,21 +211,38 @@ def _weld(points: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def read_triangles(path) -> tuple[np.ndarray, np.ndarray, float, float, list]:
-    """Triangles (T×3×2, px), their fill colors (T×3), the canvas size and each triangle's element values."""
+    """Triangles (T×3×2, px), their fill colors (T×3), the canvas size and each triangle's element values.
+
+    `path` is a file name, the document's bytes or a file object. Our seam underlay (elements marked
+    ``lowpoly:role="region"``) is skipped: the triangles are the mesh."""
+    return _read_triangles(*_source_bytes(path))
+
+
+def _read_triangles(data: bytes, name: str):
+    import io
+
     import svgelements as se
 
     try:
-        doc = se.SVG.parse(str(path), reify=True)
+        doc = se.SVG.parse(io.BytesIO(data), reify=True)
     except Exception as e:  # svgelements raises many kinds on malformed files
-        raise InputError(f"cannot parse SVG {str(path)!r}: {e}") from None
+        raise InputError(f"cannot parse SVG {name}: {e}") from None
     width = float(doc.width) if doc.width else None
     height = float(doc.height) if doc.height else None
+    vb = doc.viewbox
+    if vb is not None and vb.width and vb.height and width and height:
+        # back to user units (ours: image pixels), whatever units width/height are given in
+        sx, sy = width / vb.width, height / vb.height
+        origin, width, height = np.array([vb.x, vb.y], float), float(vb.width), float(vb.height)
+    else:
+        sx = sy = 1.0
+        origin = np.zeros(2)
     tris, fills, values = [], [], []
     for el in doc.elements():
         if not isinstance(el, se.Shape) or isinstance(el, (se.Group, se.SVG)):
             continue
         path_el = el if isinstance(el, se.Path) else se.Path(el)
-        if el.fill is None or el.fill.value is None:
+        if el.fill is None or el.fill.value is None or el.values.get(_ROLE) == "region":
             continue
         rgb = np.array([el.fill.red, el.fill.green, el.fill.blue], float) / 255.0
         for sub in path_el.as_subpaths():
@@ -140,19 +253,19 @@ def read_triangles(path) -> tuple[np.ndarray, np.ndarray, float, float, list]:
                 elif isinstance(seg, se.Close):
                     continue
                 else:
-                    raise InputError(f"{str(path)!r} has curved path segments: not a triangle mesh")
+                    raise InputError(f"{name} has curved path segments: not a triangle mesh")
             if len(pts) > 3 and np.allclose(pts[0], pts[-1]):
                 pts = pts[:-1]
             if len(pts) < 3:
                 continue
             if len(pts) != 3:
-                raise InputError(f"{str(path)!r} has a {len(pts)}-sided polygon: not a triangle mesh")
+                raise InputError(f"{name} has a {len(pts)}-sided polygon: not a triangle mesh")
             tris.append(pts)
             fills.append(rgb)
             values.append(el.values)
     if not tris:
-        raise InputError(f"{str(path)!r} holds no filled triangles")
-    tris = np.array(tris, dtype=np.float64)
+        raise InputError(f"{name} holds no filled triangles")
+    tris = np.array(tris, dtype=np.float64) / [sx, sy] + origin
     if width is None or height is None:
         lo, hi = tris.reshape(-1, 2).min(axis=0), tris.reshape(-1, 2).max(axis=0)
         width, height = float(hi[0] - min(lo[0], 0)), float(hi[1] - min(lo[1], 0))
@@ -168,7 +281,8 @@ def load(path, weld_tol: float = 5e-3, snap: float = 0.25) -> Mesh:
     else is repaired: a file with holes, folds or slivers loads as a mesh that fails `validate()`, which is
     how other tools' output is measured. A palette written by `save` (in the metadata and layer
     attributes) is restored with the indices."""
-    tris, fills, width, height, values = read_triangles(path)
+    data, name = _source_bytes(path)
+    tris, fills, width, height, values = _read_triangles(data, name)
     verts, label = _weld(tris.reshape(-1, 2), weld_tol)
     faces = orient(verts, label.reshape(-1, 3))
     on_boundary = np.zeros(len(verts), bool)
@@ -177,18 +291,11 @@ def load(path, weld_tol: float = 5e-3, snap: float = 0.25) -> Mesh:
         x = verts[:, k]
         x[on_boundary & (np.abs(x) < snap)] = 0.0
         x[on_boundary & (np.abs(x - side) < snap)] = side
-    text = Path(path).read_text(errors="replace")
-    palette, index = None, None
-    marker = "lowpoly:palette name="
-    if marker in text:
-        import re
-
-        m = re.search(r'<lowpoly:palette name=("[^"]*"|\'[^\']*\') colors="([^"]*)"', text)
-        if m:
-            palette = Palette([parse_hex(h) for h in m.group(2).split(",")], m.group(1)[1:-1])
-            ks = [v.get(f"{{{_LOWPOLY_NS}}}palette-index") for v in values]
-            if all(k is not None for k in ks):
-                index = np.array([int(k) for k in ks], np.int64)
+    palette, index = read_palette(data), None
+    if palette is not None:
+        ks = [v.get(f"{{{LOWPOLY_NS}}}palette-index") for v in values]
+        if all(k is not None for k in ks):
+            index = np.array([int(k) for k in ks], np.int64)
     return Mesh(
         verts,
         faces,
