@@ -119,7 +119,8 @@ def _add_stylize(sub) -> None:
     )
     p.add_argument(
         "input",
-        help="image file (JPEG, PNG, TIFF, ...) or example:NAME (astronaut, chelsea, coffee, rocket, camera)",
+        help="image file (JPEG, PNG, TIFF, ...), - for stdin, or example:NAME (astronaut, chelsea, coffee, "
+        "rocket, camera)",
     )
     p.add_argument(
         "-o",
@@ -127,8 +128,10 @@ def _add_stylize(sub) -> None:
         action="append",
         required=True,
         metavar="OUT",
-        help="output file; its extension picks the format (.svg .png .json); repeat for several",
+        help="output file; its extension picks the format (.svg .png .json); - writes to stdout "
+        "(with --format); repeat for several",
     )
+    p.add_argument("--format", choices=("svg", "png", "json"), default=None, help="the format of -o -")
     p.add_argument(
         "--method",
         default="delaunay",
@@ -194,14 +197,12 @@ def _add_stylize(sub) -> None:
 
 
 def _cmd_stylize(args) -> int:
-    from . import export
+    from . import export, streams
     from .methods import get_method
     from .pipeline import stylize
 
     outs = args.output
-    for o in outs:
-        export.check_writable(o)
-        export.format_of(o)
+    streams.check_outputs(outs, args.format)
     method = get_method(args.method)
     options = _chosen_options(args, method, get_method, "--method")
     fab_dir = _fabricate_target(args)
@@ -209,8 +210,9 @@ def _cmd_stylize(args) -> int:
     if faces is None and not (method.faces_optional and options):
         faces = 512
     progress = not args.quiet and sys.stderr.isatty()
+    image = streams.read_input(args.input)
     mesh = stylize(
-        args.input,
+        image,
         method=args.method,
         faces=faces,
         palette=args.palette,
@@ -223,11 +225,12 @@ def _cmd_stylize(args) -> int:
         **options,
     )
     for o in outs:
-        export.save(mesh, o, seams=args.seams, width=args.png_width)
+        fmt = args.format if o == streams.STDIO else None
+        export.save(mesh, streams.target(o), format=fmt, seams=args.seams, width=args.png_width)
     if fab_dir is not None:
         from .fabricate import fabricate
 
-        fabricate(mesh, args.fabricate, args.width_mm, fab_dir, image=args.input)
+        fabricate(mesh, args.fabricate, args.width_mm, fab_dir, image=image)
         outs = [*outs, f"{fab_dir}/"]
     if not args.quiet:
         print(f"{mesh.n_faces} faces -> {', '.join(outs)}", file=sys.stderr)
@@ -248,6 +251,8 @@ def _fabricate_target(args):
     if args.width_mm is None:
         raise InputError(f"--fabricate {args.fabricate} needs the physical width: add --width-mm W (in mm)")
     check_width(args.width_mm)
+    if args.output[0] == "-":
+        raise InputError("--fabricate names its folder after the first output: give a file first (-o art.svg)")
     first = Path(args.output[0])
     return check_out_dir(first.with_name(f"{first.stem}-{args.fabricate}"))
 
@@ -370,7 +375,7 @@ def _add_info(sub) -> None:
         epilog=EPILOG_INFO,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("file", help="a .json or .svg mesh")
+    p.add_argument("file", help="a .json or .svg mesh, or - for stdin")
     p.set_defaults(func=_cmd_info)
 
 
@@ -404,7 +409,9 @@ def info_lines(mesh) -> list[str]:
 def _cmd_info(args) -> int:
     from .export import load
 
-    print("\n".join(info_lines(load(args.file))))
+    from .streams import read_input
+
+    print("\n".join(info_lines(load(read_input(args.file)))))
     return 0
 
 
@@ -528,10 +535,16 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()  # a closed pipe raises here, inside the handler below, not at exit
+        return status
     except InputError as e:
         sys.stderr.write(f"lowpoly: error: {e}\n")
         return 2
+    except BrokenPipeError:  # the reader of our stdout went away (`lowpoly palettes | head -1`)
+        from .streams import quiet_broken_pipe
+
+        return quiet_broken_pipe()
     except KeyboardInterrupt:
         sys.stderr.write("lowpoly: interrupted\n")
         return 130

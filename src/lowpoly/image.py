@@ -14,6 +14,7 @@ Examples
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -55,17 +56,25 @@ def _to_rgb_array(im: Image.Image) -> np.ndarray:
 
 
 def load_image(source) -> np.ndarray:
-    """Read an image file (or ``example:NAME``, or pass an array through) as float32 sRGB (H, W, 3)."""
+    """Read an image as float32 sRGB (H, W, 3): a file name, ``example:NAME``, an array (passed through), a
+    PIL image, the file's bytes, or a binary file object."""
     if isinstance(source, np.ndarray):
         return check_image(source)
-    s = str(source)
-    if s.startswith("example:"):
-        return _example(s[len("example:") :])
-    path = Path(s)
-    if not path.exists():
-        raise InputError(f"input image {s!r} does not exist")
-    if path.is_dir():
-        raise InputError(f"input {s!r} is a folder, not an image file")
+    if isinstance(source, Image.Image):
+        return check_image(_to_rgb_array(source), "the PIL image")
+    if isinstance(source, (bytes, bytearray, memoryview)) or hasattr(source, "read"):
+        # image data or a file object: read by Pillow like a file (`-` on the command line is stdin)
+        path = io.BytesIO(bytes(source)) if not hasattr(source, "read") else source
+        s = "<image data>"
+    else:
+        s = str(source)
+        if s.startswith("example:"):
+            return _example(s[len("example:") :])
+        path = Path(s)
+        if not path.exists():
+            raise InputError(f"input image {s!r} does not exist")
+        if path.is_dir():
+            raise InputError(f"input {s!r} is a folder, not an image file")
     try:
         with Image.open(path) as im:
             im.load()

@@ -116,6 +116,33 @@ class Mesh:
         pal = f", palette={len(self.palette)} colors" if self.palette is not None else ""
         return f"<Mesh {self.n_vertices} vertices, {self.n_faces} faces, {self.width:g}×{self.height:g}{pal}>"
 
+    # -- other tools' views ------------------------------------------------------------------------------
+    def _repr_svg_(self) -> str:
+        """Notebooks show the mesh as our (seamless) SVG."""
+        from .export.svg import to_svg
+
+        return to_svg(self)
+
+    def _repr_png_(self) -> bytes:
+        """A PNG at most 800 px wide, for frontends that prefer a bitmap."""
+        from .export.png import dumps
+
+        width = min(800, max(1, int(round(self.width))))
+        return dumps(self, width=width)
+
+    @property
+    def __geo_interface__(self) -> dict:
+        """GeoJSON-like FeatureCollection, one Polygon per face (`lowpoly.export.geo`)."""
+        from .export.geo import geo_interface
+
+        return geo_interface(self)
+
+    def to_shapely(self):
+        """One shapely Polygon per face, as an object array indexed like `faces`."""
+        from .export.geo import to_shapely
+
+        return to_shapely(self)
+
     # -- derived geometry (cached) -----------------------------------------------------------------------
     @cached_property
     def areas(self) -> np.ndarray:

@@ -11,6 +11,7 @@ Examples
 
 from __future__ import annotations
 
+import io
 import os
 import tempfile
 from contextlib import contextmanager
@@ -24,13 +25,29 @@ from . import svg as _svg
 FORMATS = {".svg": _svg, ".png": _png, ".json": _json}
 
 
-def format_of(path) -> str:
+def format_of(path, format: str | None = None) -> str:
+    """The format extension ('.svg', '.png', '.json') named by `format` or else by `path`'s extension."""
+    if format is not None:
+        ext = "." + str(format).lower().lstrip(".")
+        if ext not in FORMATS:
+            raise InputError(
+                f"unknown format {format!r}: use one of {', '.join(f[1:] for f in sorted(FORMATS))}"
+            )
+        return ext
+    if _is_stream(path) or str(path) == "-":
+        raise InputError(
+            f"writing to a stream needs a format: give --format {'|'.join(f[1:] for f in sorted(FORMATS))}"
+        )
     ext = Path(path).suffix.lower()
     if ext not in FORMATS:
         raise InputError(
             f"unknown output format {ext or '(none)'!r} for {str(path)!r}: use one of {', '.join(sorted(FORMATS))}"
         )
     return ext
+
+
+def _is_stream(x) -> bool:
+    return hasattr(x, "write") or hasattr(x, "read")
 
 
 def check_writable(path) -> Path:
@@ -66,18 +83,42 @@ def atomic_path(path):
         raise
 
 
-def save(mesh, path, **options) -> Path:
-    """Write `mesh` to `path` in the format its extension names (atomically)."""
-    module = FORMATS[format_of(path)]
+def save(mesh, path, format: str | None = None, **options) -> Path | None:
+    """Write `mesh` to `path` in the format `format` names or else its extension (atomically).
+
+    `path` may also be a file object opened for writing (binary, or text for svg and json); then
+    `format` is required. Options: ``seams`` and ``width_mm`` (svg), ``width``/``height`` (png)."""
+    module = FORMATS[format_of(path, format)]
+    if _is_stream(path):
+        data = module.dumps(mesh, **options)
+        if isinstance(path, io.TextIOBase):
+            if module is _png:
+                raise InputError("a PNG is binary: give a file opened in binary mode ('wb')")
+            path.write(data.decode())
+        else:
+            path.write(data)
+        return None
     check_writable(path)
     with atomic_path(path) as tmp:
         module.save(mesh, tmp, **options)
     return Path(path)
 
 
-def load(path):
-    """Read a Mesh back from a .json or .svg file."""
-    p = Path(path)
+def load(source, format: str | None = None):
+    """Read a Mesh back from a .json or .svg file, from its bytes, or from a file object.
+
+    Bytes and streams are recognised by their content (JSON starts with ``{``, SVG with ``<``) unless
+    `format` says which."""
+    if isinstance(source, (bytes, bytearray, memoryview)) or _is_stream(source):
+        data = bytes(source) if not _is_stream(source) else source.read()
+        data = data.encode() if isinstance(data, str) else bytes(data)
+        ext = format_of("-", format) if format else (".json" if data.lstrip()[:1] == b"{" else ".svg")
+        if ext == ".json":
+            return _json.loads(data)
+        if ext == ".svg":
+            return _svg.load(data)
+        raise InputError("cannot read a mesh from PNG data: use the .json or .svg output")
+    p = Path(source)
     if not p.exists():
         raise InputError(f"mesh file {str(p)!r} does not exist")
     module = FORMATS.get(p.suffix.lower())

@@ -14,6 +14,7 @@ from ..errors import InputError
 from ..mesh import Mesh
 
 FORMAT = "lowpoly-mesh"
+FORMAT_VERSION = 1  # bump on any change a reader must know about; schema: data/mesh.schema.json
 
 
 def _plain(x):
@@ -34,6 +35,7 @@ def _plain(x):
 def to_dict(mesh: Mesh) -> dict:
     d = {
         "format": FORMAT,
+        "format_version": FORMAT_VERSION,
         "version": __version__,
         "width": mesh.width,
         "height": mesh.height,
@@ -53,6 +55,12 @@ def from_dict(d: dict) -> Mesh:
     try:
         if d.get("format") != FORMAT:
             raise KeyError("format")
+        fv = d.get("format_version", 1)  # files from before the field are version 1
+        if not isinstance(fv, int) or fv > FORMAT_VERSION:
+            raise InputError(
+                f"mesh JSON format version {fv!r} is newer than this lowpoly reads ({FORMAT_VERSION}); "
+                "upgrade lowpoly"
+            )
         pal = d.get("palette")
         palette = None if pal is None else Palette(pal["colors"], pal.get("name", "custom"))
         return Mesh(
@@ -69,15 +77,27 @@ def from_dict(d: dict) -> Mesh:
         raise InputError(f"not a lowpoly mesh JSON file (missing or bad field {e})") from None
 
 
+def dumps(mesh: Mesh, **_) -> bytes:
+    return json.dumps(to_dict(mesh)).encode()
+
+
 def save(mesh: Mesh, path, **_) -> None:
-    Path(path).write_text(json.dumps(to_dict(mesh)))
+    Path(path).write_bytes(dumps(mesh))
+
+
+def loads(data: bytes | str, name: str = "the JSON data") -> Mesh:
+    try:
+        d = json.loads(data)
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise InputError(f"cannot read mesh JSON {name}: {e}") from None
+    if not isinstance(d, dict):
+        raise InputError(f"{name} is not a lowpoly mesh JSON file")
+    return from_dict(d)
 
 
 def load(path) -> Mesh:
     try:
-        d = json.loads(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        data = Path(path).read_bytes()
+    except OSError as e:
         raise InputError(f"cannot read mesh JSON {str(path)!r}: {e}") from None
-    if not isinstance(d, dict):
-        raise InputError(f"{str(path)!r} is not a lowpoly mesh JSON file")
-    return from_dict(d)
+    return loads(data, repr(str(path)))

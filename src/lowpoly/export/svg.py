@@ -129,7 +129,9 @@ def to_svg(mesh: Mesh, seams: bool = True, width_mm: float | None = None, title:
             'stroke-linejoin="round">'
         )
         for hx, d in _region_paths(mesh):
-            body.append(f'<path lowpoly:role="region" fill="{hx}" stroke="{hx}" fill-rule="evenodd" d="{d}"/>')
+            body.append(
+                f'<path lowpoly:role="region" fill="{hx}" stroke="{hx}" fill-rule="evenodd" d="{d}"/>'
+            )
         body.append("</g>")
     for label, k, idx in _layers(mesh):
         attrs = f'inkscape:groupmode="layer" inkscape:label={quoteattr(label)}'
