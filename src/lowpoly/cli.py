@@ -408,7 +408,6 @@ def info_lines(mesh) -> list[str]:
 
 def _cmd_info(args) -> int:
     from .export import load
-
     from .streams import read_input
 
     print("\n".join(info_lines(load(read_input(args.file)))))
