@@ -168,3 +168,95 @@ def test_inkstitch_svg(tmp_path):
     strokes = [q for q in root.iter("{http://www.w3.org/2000/svg}path") if q.get(f"{ns}stroke_method")]
     assert strokes and all(q.get(f"{ns}stroke_method") == "zigzag_stitch" for q in strokes)
     assert root.get("width") == "90mm"
+
+
+# -- machine safety, as the machine reads the files ---------------------------------------------------------
+@pytest.fixture(scope="module")
+def big_faces(tmp_path_factory):
+    """A coarse mesh stitched large: long rows and long face-to-face travel, where limits matter."""
+    m = random_mesh(21, n_points=12)
+    out = {}
+    for outline in ("running", "satin"):
+        d = tmp_path_factory.mktemp(outline) / "e"
+        rep = fabricate(m, "embroidery", 160, d, outline=outline, stitch_mm=2.5, row_spacing_mm=0.8)
+        out[outline] = (rep, d)
+    return m, out
+
+
+@pytest.mark.parametrize("outline", ["running", "satin"])
+@pytest.mark.parametrize("ext", ["dst", "pes"])
+def test_every_stitch_within_the_limits(big_faces, outline, ext):
+    from . import stitch_stats as S
+
+    rep, d = big_faces[1][outline]
+    s = S.stitch_stats(d / f"embroidery.{ext}")
+    assert len(s["stitch_lengths"]) > 1000
+    assert s["stitch_lengths"].max() <= 2.5  # the asked length, after the file's 0.1 mm rounding
+    assert rep["longest_stitch_mm"] <= 2.5
+    if ext == "dst":  # each DST record moves at most 12.1 mm per axis (long jumps are split)
+        xy, _ = S.records(d / "embroidery.dst")
+        assert np.abs(np.diff(xy, axis=0)).max() <= E.HARD_LIMIT_MM + 1e-9
+
+
+@pytest.mark.parametrize("ext", ["dst", "pes"])
+def test_lock_stitches_at_every_tie_in_and_tie_off(big_faces, ext):
+    from . import stitch_stats as S
+
+    _, d = big_faces[1]["satin"]
+    s = S.stitch_stats(d / f"embroidery.{ext}")
+    assert s["trims"] >= 1 and len(s["runs"]) > s["color_changes"]
+    for run in s["runs"]:  # every run of stitches between trims / color changes
+        assert S.is_lock(s["xy"][run[:5]]), "no tie-in"
+        assert S.is_lock(s["xy"][run[-5:]]), "no tie-off"
+
+
+def test_without_locks_the_check_fails():
+    from . import stitch_stats as S
+
+    line = E.running(np.array([[0.0, 0], [10, 0]]), 2.0)
+    assert not S.is_lock(line[:5]) and S.is_lock(E.locked(line)[:5]) and S.is_lock(E.locked(line)[-5:])
+
+
+def test_underlay_is_in_the_machine_files(tmp_path):
+    from . import stitch_stats as S
+
+    m = random_mesh(21, n_points=12)
+    n = {}
+    for flag in (False, True):
+        d = tmp_path / f"u{flag}"
+        rep = fabricate(m, "embroidery", 100, d, no_underlay=flag)
+        assert rep["underlay"] is (not flag)
+        n[flag] = S.stitch_stats(d / "embroidery.dst")["stitches"]
+        svg_text = (d / "embroidery.svg").read_text()
+        assert f'inkstitch:fill_underlay="{str(not flag).lower()}"' in svg_text
+    # the difference is the underlay (give or take the few stitches the shorter travel saves)
+    planned = E.plan(m, 100).options["underlay_stitches"]
+    assert planned > 0.1 * n[True]
+    assert n[False] - n[True] == pytest.approx(planned, rel=0.2)
+
+
+def test_machine_limits_are_checked():
+    m = random_mesh(1)
+    with pytest.raises(InputError, match="over 12.1 mm"):
+        E.plan(m, 60, max_stitch_mm=15)
+    with pytest.raises(InputError, match="longer than the longest stitch"):
+        E.plan(m, 60, stitch_mm=8)
+    with pytest.raises(InputError, match="satin"):
+        E.plan(m, 60, outline="satin", satin_mm=7.5)
+
+
+def test_no_hoop_fits_is_a_warning(tmp_path, capsys):
+    from lowpoly.cli import main
+    from lowpoly.export import save
+
+    import json
+
+    m = random_mesh(2, width=200.0, height=10.0)  # a long strip: too long for every hoop, quick to sew
+    save(m, tmp_path / "m.json")
+    argv = ["fabricate", str(tmp_path / "m.json"), "--as", "embroidery", "--width-mm", "400", "-q"]
+    assert main(argv + ["-o", str(tmp_path / "e")]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("lowpoly: warning: the 400 x 20 mm design fits no standard hoop")
+    rep = json.loads((tmp_path / "e" / "report.json").read_text())
+    assert rep["hoop"] is None and rep["fits_hoop"] is False and len(rep["warnings"]) == 1
+    assert E.plan(m, 100).hoop == "4x4"  # the same strip at 100 x 5 mm fits

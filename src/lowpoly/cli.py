@@ -230,7 +230,8 @@ def _cmd_stylize(args) -> int:
     if fab_dir is not None:
         from .fabricate import fabricate
 
-        fabricate(mesh, args.fabricate, args.width_mm, fab_dir, image=image)
+        report = fabricate(mesh, args.fabricate, args.width_mm, fab_dir, image=image)
+        _warn(report)
         outs = [*outs, f"{fab_dir}/"]
     if not args.quiet:
         print(f"{mesh.n_faces} faces -> {', '.join(outs)}", file=sys.stderr)
@@ -331,12 +332,19 @@ def _cmd_fabricate(args) -> int:
         raise InputError(f"--image is an option of --as crochet, not of {kind.name}")
     mesh = load(src)
     report = fabricate(mesh, kind.name, args.width_mm, out, image=args.image, **options)
+    _warn(report)
     if not args.quiet:
         skip = {"kind", "files", "bill_of_materials", "sheets", "fabrics", "fill_paths_per_color", "threads"}
         flat = {k: v for k, v in report.items() if k not in skip and not isinstance(v, (list, dict))}
         summary = ", ".join(f"{k} {v}" for k, v in flat.items())
         print(f"{kind.name}: {summary} -> {out}/ ({len(report['files'])} files)", file=sys.stderr)
     return 0
+
+
+def _warn(report: dict) -> None:
+    """A fabrication report's warnings (no hoop fits, pieces too small to crochet, …), one line each."""
+    for w in report.get("warnings", []):
+        print(f"lowpoly: warning: {w}", file=sys.stderr)
 
 
 def _add_palettes(sub) -> None:

@@ -56,6 +56,12 @@ HOOPS = {  # inner sewing field in mm (common machine hoops)
     "9.5x14": (240.0, 360.0),
 }
 FORMATS = ("dst", "pes", "jef", "exp")
+HARD_LIMIT_MM = 12.1  # the longest stitch DST can encode (121 units of 0.1 mm); no machine sews longer
+MAX_STITCH_MM = 7.0  # default longest stitch anywhere (running, satin, travel): longer ones snag
+LOCK_MM = 0.7  # length of each tie-in / tie-off stitch
+FILE_SLACK_MM = 0.15  # machine files round every needle point to 0.1 mm: a stitch may grow by up to √2·0.1
+UNDERLAY_MM = 2.0  # row spacing of the fill underlay
+RUNNING_MM = 2.5  # running-stitch outline length (or the asked stitch length when shorter)
 
 
 # -- ordering ----------------------------------------------------------------------------------------------
@@ -285,6 +291,53 @@ def running(line: np.ndarray, length: float) -> np.ndarray:
     return np.vstack(out)
 
 
+def cap(pts: np.ndarray, max_len: float) -> np.ndarray:
+    """Split every step longer than `max_len` into equal steps (so none is longer)."""
+    if len(pts) < 2:
+        return pts
+    d = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    n = np.maximum(1, np.ceil(d / max_len - 1e-9)).astype(int)
+    if (n == 1).all():
+        return pts
+    out = [pts[:1]]
+    for a, b, k in zip(pts[:-1], pts[1:], n, strict=True):
+        out.append(a + np.outer(np.arange(1, k + 1) / k, b - a))
+    return np.vstack(out)
+
+
+def locked(pts: np.ndarray, length: float = LOCK_MM) -> np.ndarray:
+    """`pts` with a tie-in and a tie-off: at each end two stitches out along the first (last) stitch and
+    two back, so the thread is knotted into itself before and after a trim."""
+    if len(pts) < 2:
+        return pts
+
+    def knot(p, q):  # p, towards q and back, twice
+        d = q - p
+        u = p + d * min(1.0, length / max(float(np.linalg.norm(d)), 1e-12))
+        return np.array([u, p, u, p])
+
+    return np.vstack([pts[:1], knot(pts[0], pts[1]), pts[1:], knot(pts[-1], pts[-2])])
+
+
+def underlay(tri: np.ndarray, k: int, entry: np.ndarray, max_len: float, spacing: float = UNDERLAY_MM):
+    """Underlay of face corners `tri` whose top fill starts at corner k: sparse rows across the top rows'
+    direction, inset from the edges, from the corner nearest `entry` to beside corner k; None when the face
+    is too small to need one (inradius under 1 mm)."""
+    a, b, c = (np.linalg.norm(tri[(i + 2) % 3] - tri[(i + 1) % 3]) for i in range(3))
+    s = a + b + c
+    e1, e2 = tri[1] - tri[0], tri[2] - tri[0]
+    r = abs(e1[0] * e2[1] - e1[1] * e2[0]) / s  # inradius = 2·area / perimeter
+    if r < 1.0:
+        return None
+    inc = (a * tri[0] + b * tri[1] + c * tri[2]) / s
+    small = inc + (tri - inc) * (1 - min(0.5, 0.4 * r) / r)  # every edge moved inwards
+    o1, o2 = (k + 1) % 3, (k + 2) % 3
+    start, other = (
+        (o1, o2) if np.linalg.norm(small[o1] - entry) <= np.linalg.norm(small[o2] - entry) else (o2, o1)
+    )
+    return fill_triangle(small[start], small[other], small[k], spacing, max_len, True)
+
+
 def satin(line: np.ndarray, width: float, spacing: float) -> np.ndarray:
     """Zigzag of `width` along a polyline, one peak every `spacing` mm (alternating sides)."""
     seg = np.diff(line, axis=0)
@@ -371,18 +424,44 @@ def plan(
     satin_mm: float = 1.2,
     hoop: str | None = None,
     min_stitch_mm: float = 0.3,
+    max_stitch_mm: float = MAX_STITCH_MM,
+    underlay_fill: bool = True,
 ) -> EmbroideryPlan:
-    """The stitch plan of `mesh` at `width_mm` wide (mm coordinates, y down)."""
+    """The stitch plan of `mesh` at `width_mm` wide (mm coordinates, y down).
+
+    Machine-safe: every fill stitch is at most `stitch_mm` and every stitch of any kind (outline, satin,
+    the travel from face to face) at most `max_stitch_mm` (≤ 12.1 mm, DST's limit); each stitch sequence
+    opens with a tie-in and closes with a tie-off (`locked`); faces with room get an underlay."""
     if outline not in ("none", "running", "satin"):
         raise InputError(f"unknown outline {outline!r}: use none, running or satin")
-    for name, v in (("row spacing", row_spacing_mm), ("stitch length", stitch_mm), ("satin width", satin_mm)):
+    for name, v in (
+        ("row spacing", row_spacing_mm),
+        ("stitch length", stitch_mm),
+        ("satin width", satin_mm),
+        ("longest stitch", max_stitch_mm),
+    ):
         if not np.isfinite(v) or v <= 0:
             raise InputError(f"the {name} must be a positive number of mm, got {v!r}")
-    if stitch_mm > 12.0:
-        raise InputError(f"stitches longer than 12 mm cannot be sewn (DST limit 12.1 mm), got {stitch_mm:g}")
+    if max_stitch_mm > HARD_LIMIT_MM:
+        raise InputError(
+            f"--max-stitch-mm {max_stitch_mm:g} is over {HARD_LIMIT_MM} mm, the longest stitch DST can hold"
+        )
+    if stitch_mm > max_stitch_mm:
+        raise InputError(
+            f"--stitch-mm {stitch_mm:g} is longer than the longest stitch allowed ({max_stitch_mm:g} mm, "
+            "--max-stitch-mm); give a shorter stitch or raise the limit"
+        )
+    if math.hypot(satin_mm, row_spacing_mm) > max_stitch_mm - FILE_SLACK_MM:
+        raise InputError(
+            f"a {satin_mm:g} mm satin has stitches over {max_stitch_mm:g} mm; give a narrower one"
+        )
+    if min_stitch_mm * 2 > stitch_mm:
+        raise InputError(f"--stitch-mm must be at least {2 * min_stitch_mm:g} mm, got {stitch_mm:g}")
     scale = width_mm / mesh.width
     H = mesh.height * scale
     fits = hoop_check(width_mm, H, hoop)
+    fill_len = stitch_mm - FILE_SLACK_MM
+    n_under = 0
     label, colors = C.groups(mesh)
     V = C.mm_vertices(mesh, scale)
     tri = V[mesh.faces]
@@ -416,8 +495,12 @@ def plan(
                     end_at_c = not np.array_equal(tri[nxt][nk], b)
                 d = c - b
                 angles[f] = math.degrees(math.atan2(-d[1], d[0])) % 180.0
-                pts.append(fill_triangle(apex, b, c, row_spacing_mm, stitch_mm, end_at_c))
-            seqs.append(dedupe(np.vstack(pts), min_stitch_mm))
+                under = underlay(tri[f], k, pts[-1][-1] if pts else b, fill_len) if underlay_fill else None
+                if under is not None:
+                    pts.append(under)
+                    n_under += len(under)
+                pts.append(fill_triangle(apex, b, c, row_spacing_mm, fill_len, end_at_c))
+            seqs.append(locked(cap(dedupe(np.vstack(pts), min_stitch_mm), fill_len)))
         block = Block(hx, "fill")
         for i, rev in chain_nearest(seqs, cur):
             block.seqs.append(seqs[i][::-1] if rev else seqs[i])
@@ -430,9 +513,12 @@ def plan(
         trails, odd = euler_trails(cut, V)
         lines = [V[t] for t in trails]
         seqs = [
-            running(ln, 2.5) if outline == "running" else satin(ln, satin_mm, row_spacing_mm) for ln in lines
+            running(ln, min(RUNNING_MM, stitch_mm - FILE_SLACK_MM))
+            if outline == "running"
+            else satin(ln, satin_mm, row_spacing_mm)
+            for ln in lines
         ]
-        seqs = [np.clip(s, [0, 0], [width_mm, H]) for s in seqs]
+        seqs = [locked(cap(np.clip(s, [0, 0], [width_mm, H]), max_stitch_mm - FILE_SLACK_MM)) for s in seqs]
         order = chain_nearest(seqs, cur)
         block = Block(
             oc,
@@ -441,7 +527,15 @@ def plan(
             trails=[lines[i][::-1] if rev else lines[i] for i, rev in order],
         )
         blocks.append(block)
-    opts = dict(row_spacing_mm=row_spacing_mm, stitch_mm=stitch_mm, outline=outline, satin_mm=satin_mm)
+    opts = dict(
+        row_spacing_mm=row_spacing_mm,
+        stitch_mm=stitch_mm,
+        outline=outline,
+        satin_mm=satin_mm,
+        max_stitch_mm=max_stitch_mm,
+        underlay=underlay_fill,
+        underlay_stitches=n_under,
+    )
     return EmbroideryPlan(width_mm, H, colors, blocks, oc, odd, angles, fits, opts)
 
 
@@ -519,7 +613,7 @@ def inkstitch_svg(p: EmbroideryPlan, mesh: Mesh) -> str:
                         f'<path fill="{b.color}" stroke="none" d="{C.path_d(V[mesh.faces[f]])}" '
                         f'inkstitch:fill_method="auto_fill" inkstitch:angle="{p.angles[f]:.1f}" '
                         f'inkstitch:row_spacing_mm="{o["row_spacing_mm"]:g}" '
-                        f'inkstitch:max_stitch_length_mm="{o["stitch_mm"]:g}" inkstitch:fill_underlay="true" '
+                        f'inkstitch:max_stitch_length_mm="{o["stitch_mm"]:g}" inkstitch:fill_underlay="{str(o["underlay"]).lower()}" '
                         f'inkstitch:staggers="4"/>'
                     )
         else:
@@ -531,7 +625,10 @@ def inkstitch_svg(p: EmbroideryPlan, mesh: Mesh) -> str:
                     f'inkstitch:zigzag_spacing_mm="{o["row_spacing_mm"]:g}"'
                 )
                 if sat
-                else ('inkstitch:stroke_method="running_stitch" inkstitch:running_stitch_length_mm="2.5"')
+                else (
+                    'inkstitch:stroke_method="running_stitch" '
+                    f'inkstitch:running_stitch_length_mm="{min(RUNNING_MM, o["stitch_mm"]):g}"'
+                )
             )
             for line in b.trails:  # the trail itself; Ink/Stitch makes the stitches
                 items.append(
@@ -563,6 +660,7 @@ def preview(p: EmbroideryPlan, px_per_mm: float = 6.0):
     """A PIL image of the stitches (pyembroidery's own PNG writer is pure Python and ~100× slower)."""
     from PIL import Image, ImageDraw
 
+    px_per_mm = min(px_per_mm, 2000 / max(p.width_mm, p.height_mm))  # a big design: at most 2000 px
     w, h = int(round(p.width_mm * px_per_mm)) + 1, int(round(p.height_mm * px_per_mm)) + 1
     img = Image.new("RGB", (w, h), "white")
     draw = ImageDraw.Draw(img)
@@ -618,6 +716,22 @@ OPTIONS = (
         metavar="MM",
     ),
     Option("--stitch-mm", "stitch_mm", float, 3.0, "embroidery: longest fill stitch", metavar="MM"),
+    Option(
+        "--max-stitch-mm",
+        "max_stitch_mm",
+        float,
+        MAX_STITCH_MM,
+        f"embroidery: longest stitch of any kind, travel and satin included (at most {HARD_LIMIT_MM})",
+        metavar="MM",
+    ),
+    Option(
+        "--no-underlay",
+        "no_underlay",
+        None,
+        False,
+        "embroidery: no fill underlay (thin fabric, or a stabiliser that holds it)",
+        action="store_true",
+    ),
 )
 
 
@@ -635,13 +749,33 @@ def run(
     outline_color: str | None = None,
     row_spacing_mm: float = 0.4,
     stitch_mm: float = 3.0,
+    max_stitch_mm: float = MAX_STITCH_MM,
+    no_underlay: bool = False,
 ) -> dict:
     if outline_color is not None:
         from .mosaic import _color
 
         outline_color = _color(outline_color)
-    p = plan(mesh, width_mm, row_spacing_mm, stitch_mm, outline, outline_color, hoop=hoop)
+    p = plan(
+        mesh,
+        width_mm,
+        row_spacing_mm,
+        stitch_mm,
+        outline,
+        outline_color,
+        hoop=hoop,
+        max_stitch_mm=max_stitch_mm,
+        underlay_fill=not no_underlay,
+    )
     write(p, mesh, folder)
+    warnings = []
+    if p.hoop is None:
+        big = max(HOOPS.values(), key=lambda wh: wh[0] * wh[1])
+        warnings.append(
+            f"the {p.width_mm:.0f} x {p.height_mm:.0f} mm design fits no standard hoop (largest "
+            f"{big[0]:.0f} x {big[1]:.0f} mm): give a smaller --width-mm, or split it and re-hoop"
+        )
+    lengths = np.concatenate([np.linalg.norm(np.diff(s, axis=0), axis=1) for b in p.blocks for s in b.seqs])
     fill_paths = {b.color: len(b.seqs) for b in p.blocks if b.kind == "fill"}
     return {
         "width_mm": round(p.width_mm, 3),
@@ -659,4 +793,8 @@ def run(
         "outline_trails": sum(len(b.seqs) for b in p.blocks if b.kind == "outline"),
         "outline_odd_vertices": p.odd_vertices,
         "threads": p.threads,
+        "longest_stitch_mm": round(float(lengths.max()), 2),
+        "underlay": not no_underlay,
+        "underlay_stitches": p.options["underlay_stitches"],
+        "warnings": warnings,
     }
