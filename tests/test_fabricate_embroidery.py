@@ -246,10 +246,10 @@ def test_machine_limits_are_checked():
 
 
 def test_no_hoop_fits_is_a_warning(tmp_path, capsys):
+    import json
+
     from lowpoly.cli import main
     from lowpoly.export import save
-
-    import json
 
     m = random_mesh(2, width=200.0, height=10.0)  # a long strip: too long for every hoop, quick to sew
     save(m, tmp_path / "m.json")
