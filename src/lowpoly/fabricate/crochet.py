@@ -38,6 +38,9 @@ from ..mesh import Mesh
 from ..methods.registry import Option
 from . import common as C
 from . import register
+from .crochet_pattern import MIN_ROWS, MIN_STITCHES, PiecePattern, piece_pattern, yarn_cm
+
+GAUGE = 20.0  # single crochet stitches per 10 cm (the 0.5 cm stitch of the tapestry comparison)
 
 
 @dataclass
@@ -55,6 +58,25 @@ class CrochetPlan:
     row_cm: float
     vertices_mm: np.ndarray
     faces: np.ndarray
+    gauge: float = GAUGE  # stitches per 10 cm
+    row_gauge: float = GAUGE  # rows per 10 cm
+    patterns: list[PiecePattern] | None = None  # per face
+    yarn_per_stitch_cm: float | None = None
+
+    def yarn(self) -> list[dict]:
+        """Per color: pieces, stitches and yarn in metres (with the allowance)."""
+        out = []
+        for g, hx in enumerate(self.colors):
+            fs = np.flatnonzero(self.label == g)
+            st = int(sum(self.patterns[f].stitches for f in fs))
+            m = yarn_cm(st, self.gauge, self.yarn_per_stitch_cm) / 100
+            out.append({"yarn": hx, "pieces": len(fs), "stitches": st, "metres": round(m, 1)})
+        return out
+
+    @property
+    def too_small(self) -> list[int]:
+        """Piece numbers too small to crochet (an edge under MIN_STITCHES stitches or under MIN_ROWS rows)."""
+        return sorted(int(self.number[f]) for f, p in enumerate(self.patterns) if p.too_small)
 
     @property
     def tapestry_changes(self) -> int:
@@ -70,6 +92,7 @@ class CrochetPlan:
         out = []
         for n, f in enumerate(self.order, 1):
             e = self.edges_cm[f]
+            pat = self.patterns[f]
             out.append(
                 {
                     "piece": n,
@@ -78,7 +101,13 @@ class CrochetPlan:
                     "edge_2_cm": round(float(e[1]), 1),
                     "edge_3_cm": round(float(e[2]), 1),
                     "area_cm2": round(float(_area(self.vertices_mm[self.faces[f]])) / 100, 1),
+                    "base_edge": pat.base_edge + 1,
+                    "foundation_chain": pat.base_stitches + 1,
+                    "rows": pat.rows,
+                    "stitches": pat.stitches,
+                    "too_small": pat.too_small,
                     "join_to": " ".join(str(j) for j in self.joins[f]),
+                    "pattern": pat.text(),
                 }
             )
         return out
@@ -127,9 +156,30 @@ def tapestry_grid(
     return label[np.maximum(ids, 0)]
 
 
-def plan(mesh: Mesh, width_mm: float, stitch_cm: float = 0.5, row_cm: float = 0.5, image=None) -> CrochetPlan:
-    for name, v in (("stitch width", stitch_cm), ("row height", row_cm)):
-        if not np.isfinite(v) or v <= 0:
+def plan(
+    mesh: Mesh,
+    width_mm: float,
+    stitch_cm: float | None = None,
+    row_cm: float | None = None,
+    image=None,
+    gauge: float = GAUGE,
+    row_gauge: float | None = None,
+    yarn_per_stitch_cm: float | None = None,
+) -> CrochetPlan:
+    """The crochet plan at `width_mm` wide and `gauge` single crochets (and `row_gauge` rows, default the
+    same) per 10 cm; the tapestry comparison uses the same stitch unless `stitch_cm` / `row_cm` say."""
+    row_gauge = gauge if row_gauge is None else row_gauge
+    for name, v in (("--gauge", gauge), ("--row-gauge", row_gauge)):
+        if not np.isfinite(v) or not 1 <= v <= 200:
+            raise InputError(f"{name} is stitches (rows) per 10 cm, between 1 and 200; got {v!r}")
+    stitch_cm = 10 / gauge if stitch_cm is None else stitch_cm
+    row_cm = 10 / row_gauge if row_cm is None else row_cm
+    for name, v in (
+        ("stitch width", stitch_cm),
+        ("row height", row_cm),
+        ("yarn per stitch", yarn_per_stitch_cm),
+    ):
+        if v is not None and (not np.isfinite(v) or v <= 0):
             raise InputError(f"the {name} must be a positive number of cm, got {v!r}")
     scale = width_mm / mesh.width
     H = mesh.height * scale
@@ -153,8 +203,47 @@ def plan(mesh: Mesh, width_mm: float, stitch_cm: float = 0.5, row_cm: float = 0.
         joins[late].append(int(number[early]))
     joins = [sorted(j) for j in joins]
     grid = tapestry_grid(mesh, colors, label, cols, rows, image)
+    patterns = [piece_pattern(t / 10, gauge, row_gauge) for t in tri]
     return CrochetPlan(
-        width_mm, H, colors, label, order, number, edges_cm, joins, grid, stitch_cm, row_cm, V, mesh.faces
+        width_mm,
+        H,
+        colors,
+        label,
+        order,
+        number,
+        edges_cm,
+        joins,
+        grid,
+        stitch_cm,
+        row_cm,
+        V,
+        mesh.faces,
+        gauge,
+        row_gauge,
+        patterns,
+        yarn_per_stitch_cm,
+    )
+
+
+def too_small_warning(p: CrochetPlan) -> str | None:
+    """One line naming the pieces too small to crochet and the gauge or width that would fix them."""
+    small = p.too_small
+    if not small:
+        return None
+    need = 1.0
+    for pat in p.patterns:  # how much larger (in stitches) the design must be for every piece to work
+        need = max(need, MIN_STITCHES / max(pat.shortest_edge_stitches, 1e-9))
+        need = max(need, (MIN_ROWS - 0.5) / max(pat.height_cm * p.row_gauge / 10, 1e-9))
+    shown = ", ".join(map(str, small[:8])) + (", …" if len(small) > 8 else "")
+    fix = (
+        f"give --width-mm {p.width_mm * need:.0f} or --gauge {p.gauge * need:.0f}"
+        if need <= 4
+        else "they are slivers: use fewer faces, or a method with fairer triangles (--method alps)"
+    )
+    return (
+        f"{len(small)} of {len(p.order)} pieces are too small to crochet at {p.gauge:g} stitches per 10 cm "
+        f"(an edge under {MIN_STITCHES} stitches or fewer than {MIN_ROWS} rows: pieces {shown}); they are "
+        f"marked ! in the pattern, to be embroidered on; to crochet them all, {fix}"
     )
 
 
@@ -243,28 +332,94 @@ def write_pdf(p: CrochetPlan, path: Path, page: str = "a4") -> None:
         c.restoreState()
     c.restoreState()
     c.showPage()
-    # table
-    rows = p.rows()
-    line, per_page = 4.4, int((PH - 2 * margin - 10) / 4.4)
-    for start in range(0, len(rows), per_page):
-        c.setFont("Helvetica-Bold", 9)
-        c.drawString(margin * mm, (PH - margin) * mm, "piece  yarn      edges (cm)              joined to")
-        c.setFont("Helvetica", 8)
-        for n, r in enumerate(rows[start : start + per_page]):
-            y = (PH - margin - 7 - n * line) * mm
-            c.setFillColor(_rgb(r["yarn"]))
-            c.rect(margin * mm + 10 * mm, y - 0.6 * mm, 3.5 * mm, 3 * mm, stroke=1, fill=1)
-            c.setFillColor(_rgb("#000000"))
-            c.drawString(margin * mm, y, f"{r['piece']:>4}")
-            c.drawString(margin * mm + 15 * mm, y, r["yarn"])
-            c.drawString(
-                margin * mm + 33 * mm,
-                y,
-                f"{r['edge_1_cm']:5.1f}  {r['edge_2_cm']:5.1f}  {r['edge_3_cm']:5.1f}",
-            )
-            c.drawString(margin * mm + 68 * mm, y, r["join_to"])
-        c.showPage()
+    _pattern_pages(c, p, PW, PH, margin)
     c.save()
+
+
+def _pattern_pages(c, p: CrochetPlan, PW: float, PH: float, margin: float) -> None:
+    """The written pattern: gauge, yarn per color, how to work and join, then every piece's rows."""
+    import textwrap
+
+    from reportlab.lib.units import mm
+
+    from .patchwork import _rgb
+
+    y = PH - margin
+
+    def line(text, size=9, bold=False, x=0.0, gap=1.45):
+        nonlocal y
+        if y < margin + 6:
+            c.showPage()
+            y = PH - margin
+        c.setFillColor(_rgb("#000000"))
+        c.setFont("Helvetica-Bold" if bold else "Helvetica", size)
+        c.drawString((margin + x) * mm, y * mm, text)
+        y -= size * gap * 25.4 / 72
+
+    small = set(p.too_small)
+    line(
+        f"Crochet pattern: {p.width_mm / 10:.0f} x {p.height_mm / 10:.0f} cm in {len(p.order)} pieces",
+        13,
+        True,
+    )
+    line(
+        f"Gauge: {p.gauge:g} single crochet (sc) and {p.row_gauge:g} rows = 10 cm. Crochet a swatch first; "
+        "with more stitches per 10 cm",
+    )
+    line("use a smaller hook, with fewer a larger one.")
+    line("")
+    line("Yarn", 11, True)
+    for r in p.yarn():
+        c.setFillColor(_rgb(r["yarn"]))
+        c.rect(margin * mm, (y - 0.6) * mm, 3.5 * mm, 3 * mm, stroke=1, fill=1)
+        line(
+            f"{r['yarn']}   {r['pieces']:>4} pieces   {r['stitches']:>7} sc   about {r['metres']:.0f} m", x=6
+        )
+    line(
+        "Yarn is an estimate (one sc takes about 6 stitch widths of yarn, plus 15 % for chains, tails and seams).",
+        8,
+    )
+    line("")
+    line("How to work a piece", 11, True)
+    for t in (
+        "Each piece is a triangle worked flat in rows of sc from its base edge (its longest edge) to the opposite",
+        "corner: chain the foundation, then row 1 along it. 'dec' is sc2tog: one stitch fewer at that end of the",
+        "row. Chain 1 and turn at the end of every row. Measure the base against the table's edge length.",
+    ):
+        line(t)
+    line("")
+    line("Assembly", 11, True)
+    for t in (
+        "Join the pieces in number order (the chart's numbers): each piece is sewn or slip-stitched to the earlier",
+        "pieces listed under 'join to', so every new piece meets the work already joined. Crochet all the pieces",
+        f"of one yarn before changing: {len(p.colors) - 1} yarn changes in all.",
+    ):
+        line(t)
+    if small:
+        line("")
+        line(
+            f"{len(small)} pieces (marked !) are too small to crochet at this gauge: embroider them on afterwards.",
+            9,
+            True,
+        )
+    c.showPage()
+    y = PH - margin
+    for r in p.rows():
+        flag = " !" if r["piece"] in small else ""
+        head = (
+            f"{r['piece']:>4}{flag}   {r['yarn']}   edges {r['edge_1_cm']:.1f} / {r['edge_2_cm']:.1f} / "
+            f"{r['edge_3_cm']:.1f} cm, base = edge {r['base_edge']}   {r['rows']} rows, {r['stitches']} sc   "
+            f"join to {r['join_to'] or '-'}"
+        )
+        if y < margin + 14:
+            c.showPage()
+            y = PH - margin
+        c.setFillColor(_rgb(r["yarn"]))
+        c.rect((margin - 5) * mm, (y - 0.6) * mm, 3 * mm, 2.6 * mm, stroke=1, fill=1)
+        line(head, 8, True)
+        for t in textwrap.wrap(r["pattern"], 130):
+            line(t, 7, x=6)
+        y -= 1.0
 
 
 def write(p: CrochetPlan, folder: Path, page: str = "a4") -> None:
@@ -280,22 +435,53 @@ def write(p: CrochetPlan, folder: Path, page: str = "a4") -> None:
 
 OPTIONS = (
     Option(
-        "--stitch-cm",
-        "stitch_cm",
+        "--gauge",
+        "gauge",
         float,
-        0.5,
-        "crochet: width of one stitch (tapestry comparison)",
+        GAUGE,
+        "crochet: single crochet stitches per 10 cm, from your swatch",
+        metavar="STITCHES_PER_10CM",
+    ),
+    Option(
+        "--row-gauge",
+        "row_gauge",
+        float,
+        None,
+        "crochet: rows per 10 cm (default: the same as --gauge)",
+        metavar="ROWS_PER_10CM",
+    ),
+    Option(
+        "--yarn-per-stitch-cm",
+        "yarn_per_stitch_cm",
+        float,
+        None,
+        "crochet: yarn one stitch takes, measured on your swatch (default: 6 stitch widths)",
         metavar="CM",
     ),
     Option(
-        "--row-cm", "row_cm", float, 0.5, "crochet: height of one row (tapestry comparison)", metavar="CM"
+        "--stitch-cm",
+        "stitch_cm",
+        float,
+        None,
+        "crochet: width of one tapestry stitch (default: from --gauge)",
+        metavar="CM",
+    ),
+    Option(
+        "--row-cm",
+        "row_cm",
+        float,
+        None,
+        "crochet: height of one tapestry row (default: from --row-gauge)",
+        metavar="CM",
     ),
     Option("--page", "page", str, "a4", "patchwork/crochet: PDF page size", choices=("a4", "letter")),
 )
 
 
 @register(
-    "crochet", "one crocheted piece per face: chart, edge lengths, assembly order; vs tapestry", OPTIONS
+    "crochet",
+    "a crochet pattern, one piece per face: gauge, rows and stitches, yarn per color, assembly order; vs tapestry",
+    OPTIONS,
 )
 def run(
     mesh: Mesh,
@@ -303,14 +489,17 @@ def run(
     folder: Path,
     *,
     image=None,
-    stitch_cm: float = 0.5,
-    row_cm: float = 0.5,
+    gauge: float = GAUGE,
+    row_gauge: float | None = None,
+    yarn_per_stitch_cm: float | None = None,
+    stitch_cm: float | None = None,
+    row_cm: float | None = None,
     page: str = "a4",
 ) -> dict:
     page = page.lower()
     if page not in ("a4", "letter"):
         raise InputError(f"unknown page size {page!r}: use a4 or letter")
-    p = plan(mesh, width_mm, stitch_cm, row_cm, image)
+    p = plan(mesh, width_mm, stitch_cm, row_cm, image, gauge, row_gauge, yarn_per_stitch_cm)
     write(p, folder, page)
     seam = (
         float(
@@ -322,15 +511,21 @@ def run(
         / 1000
     )
     rows, cols = p.grid.shape
+    warning = too_small_warning(p)
     return {
         "width_cm": round(p.width_mm / 10, 2),
         "height_cm": round(p.height_mm / 10, 2),
+        "gauge_stitches_per_10cm": p.gauge,
+        "gauge_rows_per_10cm": p.row_gauge,
         "pieces": len(p.order),
         "colors": len(p.colors),
+        "stitches": int(sum(x.stitches for x in p.patterns)),
+        "yarn": p.yarn(),
         "edge_cm_min": round(float(p.edges_cm.min()), 2),
         "edge_cm_max": round(float(p.edges_cm.max()), 2),
-        # a piece needs a few stitches per side to be crocheted at all
-        "pieces_with_an_edge_under_2_stitches": int((p.edges_cm.min(axis=1) < 2 * stitch_cm).sum()),
+        # a piece needs a few stitches per side (and rows) to be crocheted at all
+        "pieces_too_small": len(p.too_small),
+        "pieces_with_an_edge_under_2_stitches": int((p.edges_cm.min(axis=1) < 2 * 10 / p.gauge).sum()),
         "seam_length_m": round(seam, 2),
         "yarn_changes_pieces_grouped_by_color": len(p.colors) - 1,
         "yarn_changes_in_assembly_order": p.changes_in_assembly_order,
@@ -342,4 +537,5 @@ def run(
             "rows_with_changes": int((p.grid[:, 1:] != p.grid[:, :-1]).any(axis=1).sum()),
             "from": "image" if image is not None else "mesh",
         },
+        "warnings": [warning] if warning else [],
     }
