@@ -188,3 +188,31 @@ def test_stencil_files(tmp_path):
         doc = ezdxf.readfile(tmp_path / "s" / sh["file"].replace(".svg", ".dxf"))
         assert len(doc.modelspace().query("LWPOLYLINE")) == sh["holes"] + 1  # the sheet outline and each hole
         assert (tmp_path / "s" / sh["file"]).read_text().count("M") == sh["holes"] + 1
+
+
+def test_dxf_layers_carry_aci_and_true_color_and_the_extents(tmp_path):
+    """Laser programs map cut / engrave by ACI: every layer has the nearest ACI and the exact true color."""
+    import ezdxf
+    from ezdxf.colors import aci2rgb
+
+    m = random_mesh(3)
+    fabricate(m, "mosaic", 250, tmp_path / "out")
+    p = mosaic.plan(m, 250)
+    cut = ezdxf.readfile(tmp_path / "out" / "mosaic-cut.dxf")
+    assert cut.layers.get("CUT").color == 1 and cut.layers.get("CUT").rgb == (255, 0, 0)  # red cut
+    assert cut.layers.get("ENGRAVE").color == 5 and cut.layers.get("ENGRAVE").rgb == (0, 0, 255)  # blue
+    doc = ezdxf.readfile(tmp_path / "out" / "mosaic.dxf")
+    for g, hx in enumerate(p.colors):
+        lay = doc.layers.get(f"C{g + 1:02d}_{hx[1:]}")
+        rgb = tuple(int(hx[i : i + 2], 16) for i in (1, 3, 5))
+        assert lay.rgb == rgb
+        codes = [i for i in range(1, 256) if i != 7]
+        best = min(codes, key=lambda i: sum((a - b) ** 2 for a, b in zip(aci2rgb(i), rgb, strict=True)))
+        assert lay.color == best and lay.color != 7
+    for d in (cut, doc):  # the header's extents hold the drawing: 250 mm wide, y up from 0
+        lo, hi = d.header["$EXTMIN"], d.header["$EXTMAX"]
+        assert lo[0] == pytest.approx(0, abs=1e-6) and hi[0] == pytest.approx(250, abs=1e-6)
+        assert lo[1] == pytest.approx(0, abs=1e-6) and hi[1] == pytest.approx(p.height_mm, abs=1e-6)
+    stencil = fabricate(m, "stencil", 200, tmp_path / "s")
+    s = ezdxf.readfile(tmp_path / "s" / stencil["sheets"][0]["file"].replace(".svg", ".dxf"))
+    assert s.layers.get("CUT").color == 1 and s.header["$EXTMAX"][0] > s.header["$EXTMIN"][0]

@@ -246,14 +246,48 @@ def dxf_new():
     return doc
 
 
+def nearest_aci(rgb) -> int:
+    """The AutoCAD Color Index (1–255) nearest to an sRGB triple (0–255): what laser and plotter programs
+    map to cut / engrave / power settings (red 1 and blue 5 for the usual cut and engrave colors). ACI 7
+    is never chosen: it shows black or white depending on the background."""
+    from ezdxf.colors import aci2rgb
+
+    codes = [i for i in range(1, 256) if i != 7]  # 7 is drawn black or white by the background: no color
+    table = np.array([aci2rgb(i) for i in codes], float)
+    return codes[int(np.argmin(((table - np.asarray(rgb, float)) ** 2).sum(axis=1)))]
+
+
 def dxf_layer(doc, name: str, hx: str | None = None) -> str:
-    """Add a layer (true color `hx` when given) and return its name (DXF-safe)."""
+    """Add a layer and return its name (DXF-safe). With a color `hx`, the layer carries both the nearest
+    ACI (older readers and laser software key on it) and the exact true color."""
     safe = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name)
     if safe not in doc.layers:
         lay = doc.layers.add(safe)
         if hx:
-            lay.rgb = tuple(int(hx[i : i + 2], 16) for i in (1, 3, 5))
+            rgb = tuple(int(hx[i : i + 2], 16) for i in (1, 3, 5))
+            lay.color = nearest_aci(rgb)
+            lay.rgb = rgb
     return safe
+
+
+def dxf_save(doc, path) -> None:
+    """Write the drawing with its extents in the header ($EXTMIN/$EXTMAX) and the view zoomed to them, so
+    a viewer opens on the design instead of an empty default window."""
+    from ezdxf import bbox, zoom
+
+    msp = doc.modelspace()
+    box = bbox.extents(msp)
+    if box.has_data:  # ezdxf copies the layout's extents and limits into the header when it saves
+        msp.dxf.extmin = (box.extmin.x, box.extmin.y, 0.0)
+        msp.dxf.extmax = (box.extmax.x, box.extmax.y, 0.0)
+        msp.dxf.limmin = (box.extmin.x, box.extmin.y)
+        msp.dxf.limmax = (box.extmax.x, box.extmax.y)
+        zoom.extents(msp)
+        doc.header["$EXTMIN"] = (
+            msp.dxf.extmin
+        )  # ezdxf does not copy an extent at the origin (Vec3 0 is false)
+        doc.header["$EXTMAX"] = msp.dxf.extmax
+    doc.saveas(path)
 
 
 def dxf_polyline(msp, coords, layer_name: str, closed: bool, flip_h: float) -> None:

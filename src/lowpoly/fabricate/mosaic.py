@@ -156,7 +156,7 @@ def write(
             for x in p.pieces:
                 cx, cy, r = x.label_point()
                 C.dxf_text(msp, cx, cy, str(x.number), text_mm or float(np.clip(r * 0.9, 1.0, 8.0)), lay, H)
-        doc.saveas(folder / name)
+        C.dxf_save(doc, folder / name)
 
     with open(folder / "bom.csv", "w", newline="") as fh:
         rows = p.bom()

@@ -145,7 +145,7 @@ def write(sheets: list[Sheet], folder: Path, cut_color: str = "#ff0000") -> list
         lay = C.dxf_layer(doc, "CUT", cut_color)
         for ring in [s.sheet.exterior] + [hole.exterior for hole in s.holes]:
             C.dxf_polyline(msp, ring.coords, lay, True, y1 + y0)
-        doc.saveas(folder / f"{name}.dxf")
+        C.dxf_save(doc, folder / f"{name}.dxf")
     gap = 10.0
     body = []
     for k, s in enumerate(sheets):  # the preview: every sheet in its color, side by side
