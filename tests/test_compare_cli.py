@@ -92,3 +92,17 @@ def test_method_lists_are_checked(parts):
         assert "not registered" in str(e) or "is empty" in str(e)
     else:
         assert names and all(n in METHODS for n in names)
+
+
+def test_missing_matplotlib_is_one_line_before_any_work(tmp_path, capsys, monkeypatch):
+    import sys
+
+    import lowpoly.compare as cmp
+
+    ran = []
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # `import matplotlib` now raises ImportError
+    monkeypatch.setattr(cmp, "compare", lambda *a, **k: ran.append(1))
+    rc = main(["compare", "example:astronaut", "--methods", "delaunay", "-o", str(tmp_path / "s.png")])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and "pip install matplotlib" in err
+    assert not ran and not (tmp_path / "s.png").exists()

@@ -477,11 +477,12 @@ def _add_compare(sub) -> None:
 def _cmd_compare(args) -> int:
     from pathlib import Path
 
-    from .compare import SHEET_FORMATS, check_methods, compare, contact_sheet
+    from .compare import SHEET_FORMATS, check_matplotlib, check_methods, compare, contact_sheet
     from .export import check_writable
     from .image import load_image
     from .semantic import Scorer
 
+    check_matplotlib()
     if Path(args.output).suffix.lower() not in SHEET_FORMATS:
         raise InputError(f"contact sheet {args.output!r}: use one of {', '.join(SHEET_FORMATS)}")
     check_writable(args.output)

@@ -99,6 +99,17 @@ def caption(row: dict) -> str:
     return "\n".join(lines)
 
 
+def check_matplotlib() -> None:
+    """InputError (one line, before any work) when matplotlib, which draws the sheet, cannot be imported."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError as e:
+        raise InputError(
+            f"lowpoly compare draws its contact sheet with matplotlib, which cannot be imported ({e}); "
+            "install it: pip install matplotlib"
+        ) from None
+
+
 def contact_sheet(
     image: np.ndarray,
     rows: list[dict],
@@ -108,6 +119,7 @@ def contact_sheet(
     columns: int | None = None,
 ) -> Path:
     """Write a contact sheet: the input, then each result (rendered at the input's aspect) with `caption`."""
+    check_matplotlib()
     import matplotlib
 
     matplotlib.use("Agg")
