@@ -28,6 +28,7 @@ EPILOG_INFO = """\
 examples:
   lowpoly info art.svg
   lowpoly info art.json
+  lowpoly info art.svg --json
 """
 
 EPILOG_FABRICATE = """\
@@ -384,41 +385,24 @@ def _add_info(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("file", help="a .json or .svg mesh, or - for stdin")
+    p.add_argument(
+        "--json", action="store_true", help="the report as JSON (schema: docs/formats.md, versioned)"
+    )
     p.set_defaults(func=_cmd_info)
 
 
-def info_lines(mesh) -> list[str]:
-    from .color.palette import to_hex
-    from .metrics import mesh_quality, overlaps, palette_membership
-
-    q = mesh_quality(mesh)
-    problems = mesh.problems()
-    n_colors = len({to_hex(c) for c in mesh.colors})
-    lines = [
-        f"size          {mesh.width:g} x {mesh.height:g} px",
-        f"faces         {q['faces']}",
-        f"vertices      {mesh.n_vertices}",
-        f"fairness      {q['fairness']:.4f}",
-        f"SA<10         {q['sa10']:.2f} %",
-        f"min angle     {q['min_angle']:.2f} deg",
-        f"min area      {q['min_area']:.4g} px^2",
-        f"colors        {n_colors}",
-        f"overlaps      {overlaps(mesh.vertices, mesh.faces)} faces",
-    ]
-    if mesh.palette is not None:
-        lines.append(
-            f"palette       {mesh.palette.name} ({len(mesh.palette)} colors), "
-            f"{100 * palette_membership(mesh):.1f} % of faces exactly on it"
-        )
-    lines.append("valid         yes" if not problems else "valid         NO: " + "; ".join(problems))
-    return lines
-
-
 def _cmd_info(args) -> int:
+    import json
+
     from .export import load
+    from .info import info_dict, info_lines
     from .streams import read_input
 
-    print("\n".join(info_lines(load(read_input(args.file)))))
+    mesh = load(read_input(args.file))
+    if args.json:
+        print(json.dumps(info_dict(mesh, None if args.file == "-" else args.file), indent=1))
+    else:
+        print("\n".join(info_lines(mesh)))
     return 0
 
 
