@@ -45,8 +45,8 @@ def stylize(
 
     Parameters
     ----------
-    image : str, Path or (H, W, 3) array
-        A file Pillow reads, ``example:NAME`` (bundled photos), or an sRGB array.
+    image : str, Path, (H, W, 3) array, PIL image, bytes or binary file object
+        A file Pillow reads, ``example:NAME`` (bundled photos), an sRGB array, or an image in memory.
     method : str
         A registered method (`lowpoly.methods.METHODS`).
     faces : int
