@@ -46,12 +46,13 @@ def stitch_stats(path) -> dict:
     }
 
 
-def is_lock(pts: np.ndarray, max_mm: float = 1.0) -> bool:
-    """True when the polyline `pts` (≥ 4 points) goes back and forth in stitches of at most `max_mm`."""
+def is_lock(pts: np.ndarray, max_mm: float = 1.0, tol_mm: float = 0.15) -> bool:
+    """True when the polyline `pts` (≥ 4 points) is a lock: stitches of at most `max_mm` going back and
+    forth over the same holes (every point within `tol_mm`, the files' rounding, of the one two before).
+    A satin zigzag also turns back at every stitch, but moves on: it is not a lock."""
     if len(pts) < 4:
         return False
-    d = np.diff(pts, axis=0)
-    lens = np.linalg.norm(d, axis=1)
+    lens = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     if lens.max() > max_mm or lens.min() <= 0:
         return False
-    return bool(np.all((d[1:] * d[:-1]).sum(axis=1) < 0))  # every stitch turns back on the one before
+    return bool(np.abs(pts[2:] - pts[:-2]).max() <= tol_mm)

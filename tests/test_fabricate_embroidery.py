@@ -215,6 +215,8 @@ def test_without_locks_the_check_fails():
 
     line = E.running(np.array([[0.0, 0], [10, 0]]), 2.0)
     assert not S.is_lock(line[:5]) and S.is_lock(E.locked(line)[:5]) and S.is_lock(E.locked(line)[-5:])
+    zigzag = E.satin(np.array([[0.0, 0], [10, 0]]), 0.8, 0.4)  # turns back every stitch, but moves on
+    assert not S.is_lock(zigzag[:5]) and S.is_lock(E.locked(zigzag)[:5])
 
 
 def test_underlay_is_in_the_machine_files(tmp_path):

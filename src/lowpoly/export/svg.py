@@ -174,6 +174,18 @@ def _source_bytes(source) -> tuple[bytes, str]:
         raise InputError(f"cannot read {str(p)!r}: {e.strerror or e}") from None
 
 
+def _physical_size(data: bytes) -> bool:
+    """True when the root's width is given in a physical unit (mm, cm, in, pt, pc, q)."""
+    import re
+    import xml.etree.ElementTree as ET
+
+    try:
+        width = ET.fromstring(data).get("width") or ""
+    except ET.ParseError:
+        return False
+    return re.fullmatch(r"\s*[0-9.eE+-]+\s*(mm|cm|in|pt|pc|q)\s*", width) is not None
+
+
 def read_palette(data: bytes) -> Palette | None:
     """The palette in our metadata, found with an XML parser by namespace (not by prefix or attribute
     order, which an editor such as Inkscape may change on re-save); None when there is none."""
@@ -232,8 +244,9 @@ def _read_triangles(data: bytes, name: str):
     width = float(doc.width) if doc.width else None
     height = float(doc.height) if doc.height else None
     vb = doc.viewbox
-    if vb is not None and vb.width and vb.height and width and height:
-        # back to user units (ours: image pixels), whatever units width/height are given in
+    if vb is not None and vb.width and vb.height and width and height and _physical_size(data):
+        # a print size (mm, cm, in, pt): the mesh is in user units (ours: image pixels), not in 96-dpi px;
+        # a px or unitless size is the canvas size in pixels, as other tools' results mean it
         sx, sy = width / vb.width, height / vb.height
         origin, width, height = np.array([vb.x, vb.y], float), float(vb.width), float(vb.height)
     else:
