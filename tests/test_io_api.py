@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from PIL import Image
 
 import lowpoly
@@ -114,11 +116,18 @@ def test_stdin_to_stdout_round_trip(photo, art):
         (["stylize", "-", "-o", "-", "--format", "svg"], "stdin is empty"),
     ],
 )
-def test_pipe_mistakes_are_one_line(argv, needle, tmp_path):
-    r = _cli(argv, stdin=b"")
-    err = r.stderr.decode()
-    assert r.returncode == 2 and len(err.strip().splitlines()) == 1 and needle in err, err
-    assert r.stdout == b""
+def test_pipe_mistakes_are_one_line(argv, needle, capsysbinary, monkeypatch):
+    from lowpoly.cli import main
+
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"")))  # an empty pipe
+    try:
+        rc = main(argv)
+    except SystemExit as e:
+        rc = e.code
+    out, err = capsysbinary.readouterr()
+    err = err.decode()
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and needle in err, err
+    assert out == b""
 
 
 def test_a_closed_pipe_ends_quietly():
@@ -155,3 +164,28 @@ def test_geo_interface_and_shapely(art):
     assert [f["properties"]["palette_index"] for f in feats] == art.palette_index.tolist()
     assert {f["properties"]["fill"] for f in feats} <= set(art.palette.hex)
     json.dumps(gi)  # plain JSON types only
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    data=st.one_of(
+        st.binary(max_size=200),
+        st.text(max_size=200).map(lambda t: ("<svg>" + t).encode()),
+        st.text(max_size=200).map(lambda t: ('{"format": "lowpoly-mesh", ' + t).encode()),
+    )
+)
+def test_any_bytes_load_or_fail_cleanly(data):
+    """Whatever arrives on stdin: a mesh, or an InputError — never another exception."""
+    try:
+        export.load(data)
+    except InputError:
+        pass
+
+
+@settings(max_examples=40, deadline=None)
+@given(data=st.binary(max_size=300))
+def test_any_image_bytes_load_or_fail_cleanly(data):
+    try:
+        lowpoly.load_image(data)
+    except InputError:
+        pass
