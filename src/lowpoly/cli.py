@@ -22,6 +22,7 @@ examples:
   lowpoly stylize photo.jpg -o art.svg -o art.png --faces 512 --palette borkfest
   lowpoly stylize photo.jpg -o art.svg --palette '#202215,#ca5a2e,#dfd785' --colors softmax
   lowpoly stylize photo.jpg -o art.json --palette auto:16 --seed 3 --size 1024
+  cat photo.jpg | lowpoly stylize - -o - --format svg > art.svg
 """
 
 EPILOG_INFO = """\
