@@ -104,7 +104,9 @@ def test_palette_survives_an_inkscape_style_resave(art, tmp_path):
     back.validate()
 
 
-@pytest.mark.skipif(shutil.which("inkscape") is None, reason="Inkscape is not installed (.ci/run installs it)")
+@pytest.mark.skipif(
+    shutil.which("inkscape") is None, reason="Inkscape is not installed (.ci/run installs it)"
+)
 def test_inkscape_resave_and_export(art, tmp_path):
     """Inkscape itself: its re-saved SVG loads with the palette; its PNG export matches our raster."""
     resaved = R.inkscape(svg.to_svg(art), "svg").decode()
@@ -119,3 +121,21 @@ def test_inkscape_resave_and_export(art, tmp_path):
     png = R.render(svg.to_svg(art), "inkscape").astype(np.float32) / 255
     assert png.shape[:2] == (round(art.height), round(art.width))
     assert psnr(png[..., :3], render(art)) > 30
+
+
+def test_cli_svg_print_size(tmp_path, capsys):
+    from lowpoly.cli import main
+
+    out = tmp_path / "a.svg"
+    argv = ["stylize", "example:camera", "--faces", "40", "--size", "48", "-q", "-o", str(out)]
+    assert main([*argv, "--svg-width-mm", "150"]) == 0
+    root = ET.fromstring(out.read_text())
+    assert (
+        root.get("width") == "150mm"
+        and root.get("height") == "150mm"
+        and root.get("viewBox") == "0 0 512 512"
+    )
+    assert (
+        main([*argv, "--svg-width-mm", "-3"]) == 2
+        and "positive number of millimetres" in capsys.readouterr().err
+    )

@@ -187,6 +187,13 @@ def _add_stylize(sub) -> None:
     )
     p.add_argument("--png-width", type=_positive_int, default=None, metavar="PX", help="PNG output width")
     p.add_argument(
+        "--svg-width-mm",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="SVG: print size, width and height in millimetres (default: the image's size in px)",
+    )
+    p.add_argument(
         "--fabricate",
         default=None,
         metavar="KIND",
@@ -205,6 +212,10 @@ def _cmd_stylize(args) -> int:
 
     outs = args.output
     streams.check_outputs(outs, args.format)
+    if args.svg_width_mm is not None:
+        from .fabricate import check_width
+
+        check_width(args.svg_width_mm)
     method = get_method(args.method)
     options = _chosen_options(args, method, get_method, "--method")
     fab_dir = _fabricate_target(args)
@@ -228,7 +239,14 @@ def _cmd_stylize(args) -> int:
     )
     for o in outs:
         fmt = args.format if o == streams.STDIO else None
-        export.save(mesh, streams.target(o), format=fmt, seams=args.seams, width=args.png_width)
+        export.save(
+            mesh,
+            streams.target(o),
+            format=fmt,
+            seams=args.seams,
+            width=args.png_width,
+            width_mm=args.svg_width_mm,
+        )
     if fab_dir is not None:
         from .fabricate import fabricate
 
@@ -255,7 +273,9 @@ def _fabricate_target(args):
         raise InputError(f"--fabricate {args.fabricate} needs the physical width: add --width-mm W (in mm)")
     check_width(args.width_mm)
     if args.output[0] == "-":
-        raise InputError("--fabricate names its folder after the first output: give a file first (-o art.svg)")
+        raise InputError(
+            "--fabricate names its folder after the first output: give a file first (-o art.svg)"
+        )
     first = Path(args.output[0])
     return check_out_dir(first.with_name(f"{first.stem}-{args.fabricate}"))
 
