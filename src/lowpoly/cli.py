@@ -183,7 +183,7 @@ def _add_stylize(sub) -> None:
         "--no-seams-fix",
         dest="seams",
         action="store_false",
-        help="SVG: exact geometry only, no same-color strokes (for cutting machines)",
+        help="SVG: the exact triangles only, without the seam underlay (for cutting machines)",
     )
     p.add_argument("--png-width", type=_positive_int, default=None, metavar="PX", help="PNG output width")
     p.add_argument(
