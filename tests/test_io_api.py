@@ -135,8 +135,7 @@ def test_a_closed_pipe_ends_quietly():
     p = subprocess.Popen(
         [sys.executable, "-m", "lowpoly", "palettes"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env
     )
-    p.stdout.readline()
-    p.stdout.close()  # like `| head -1`
+    p.stdout.close()  # the reader is gone before anything is written (like `| true`; head -1 after a line)
     err = p.stderr.read().decode()
     assert p.wait() == 141 and "Traceback" not in err and "BrokenPipe" not in err, err
 
