@@ -22,12 +22,14 @@ examples:
   lowpoly stylize photo.jpg -o art.svg -o art.png --faces 512 --palette borkfest
   lowpoly stylize photo.jpg -o art.svg --palette '#202215,#ca5a2e,#dfd785' --colors softmax
   lowpoly stylize photo.jpg -o art.json --palette auto:16 --seed 3 --size 1024
+  cat photo.jpg | lowpoly stylize - -o - --format svg > art.svg
 """
 
 EPILOG_INFO = """\
 examples:
   lowpoly info art.svg
   lowpoly info art.json
+  lowpoly info art.svg --json
 """
 
 EPILOG_FABRICATE = """\
@@ -119,7 +121,8 @@ def _add_stylize(sub) -> None:
     )
     p.add_argument(
         "input",
-        help="image file (JPEG, PNG, TIFF, ...) or example:NAME (astronaut, chelsea, coffee, rocket, camera)",
+        help="image file (JPEG, PNG, TIFF, ...), - for stdin, or example:NAME (astronaut, chelsea, coffee, "
+        "rocket, camera)",
     )
     p.add_argument(
         "-o",
@@ -127,8 +130,10 @@ def _add_stylize(sub) -> None:
         action="append",
         required=True,
         metavar="OUT",
-        help="output file; its extension picks the format (.svg .png .json); repeat for several",
+        help="output file; its extension picks the format (.svg .png .json); - writes to stdout "
+        "(with --format); repeat for several",
     )
+    p.add_argument("--format", choices=("svg", "png", "json"), default=None, help="the format of -o -")
     p.add_argument(
         "--method",
         default="delaunay",
@@ -178,9 +183,16 @@ def _add_stylize(sub) -> None:
         "--no-seams-fix",
         dest="seams",
         action="store_false",
-        help="SVG: exact geometry only, no same-color strokes (for cutting machines)",
+        help="SVG: the exact triangles only, without the seam underlay (for cutting machines)",
     )
     p.add_argument("--png-width", type=_positive_int, default=None, metavar="PX", help="PNG output width")
+    p.add_argument(
+        "--svg-width-mm",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="SVG: print size, width and height in millimetres (default: the image's size in px)",
+    )
     p.add_argument(
         "--fabricate",
         default=None,
@@ -194,14 +206,16 @@ def _add_stylize(sub) -> None:
 
 
 def _cmd_stylize(args) -> int:
-    from . import export
+    from . import export, streams
     from .methods import get_method
     from .pipeline import stylize
 
     outs = args.output
-    for o in outs:
-        export.check_writable(o)
-        export.format_of(o)
+    streams.check_outputs(outs, args.format)
+    if args.svg_width_mm is not None:
+        from .fabricate import check_width
+
+        check_width(args.svg_width_mm)
     method = get_method(args.method)
     options = _chosen_options(args, method, get_method, "--method")
     fab_dir = _fabricate_target(args)
@@ -209,8 +223,9 @@ def _cmd_stylize(args) -> int:
     if faces is None and not (method.faces_optional and options):
         faces = 512
     progress = not args.quiet and sys.stderr.isatty()
+    image = streams.read_input(args.input)
     mesh = stylize(
-        args.input,
+        image,
         method=args.method,
         faces=faces,
         palette=args.palette,
@@ -223,11 +238,20 @@ def _cmd_stylize(args) -> int:
         **options,
     )
     for o in outs:
-        export.save(mesh, o, seams=args.seams, width=args.png_width)
+        fmt = args.format if o == streams.STDIO else None
+        export.save(
+            mesh,
+            streams.target(o),
+            format=fmt,
+            seams=args.seams,
+            width=args.png_width,
+            width_mm=args.svg_width_mm,
+        )
     if fab_dir is not None:
         from .fabricate import fabricate
 
-        fabricate(mesh, args.fabricate, args.width_mm, fab_dir, image=args.input)
+        report = fabricate(mesh, args.fabricate, args.width_mm, fab_dir, image=image)
+        _warn(report)
         outs = [*outs, f"{fab_dir}/"]
     if not args.quiet:
         print(f"{mesh.n_faces} faces -> {', '.join(outs)}", file=sys.stderr)
@@ -248,6 +272,10 @@ def _fabricate_target(args):
     if args.width_mm is None:
         raise InputError(f"--fabricate {args.fabricate} needs the physical width: add --width-mm W (in mm)")
     check_width(args.width_mm)
+    if args.output[0] == "-":
+        raise InputError(
+            "--fabricate names its folder after the first output: give a file first (-o art.svg)"
+        )
     first = Path(args.output[0])
     return check_out_dir(first.with_name(f"{first.stem}-{args.fabricate}"))
 
@@ -326,12 +354,19 @@ def _cmd_fabricate(args) -> int:
         raise InputError(f"--image is an option of --as crochet, not of {kind.name}")
     mesh = load(src)
     report = fabricate(mesh, kind.name, args.width_mm, out, image=args.image, **options)
+    _warn(report)
     if not args.quiet:
         skip = {"kind", "files", "bill_of_materials", "sheets", "fabrics", "fill_paths_per_color", "threads"}
         flat = {k: v for k, v in report.items() if k not in skip and not isinstance(v, (list, dict))}
         summary = ", ".join(f"{k} {v}" for k, v in flat.items())
         print(f"{kind.name}: {summary} -> {out}/ ({len(report['files'])} files)", file=sys.stderr)
     return 0
+
+
+def _warn(report: dict) -> None:
+    """A fabrication report's warnings (no hoop fits, pieces too small to crochet, …), one line each."""
+    for w in report.get("warnings", []):
+        print(f"lowpoly: warning: {w}", file=sys.stderr)
 
 
 def _add_palettes(sub) -> None:
@@ -370,41 +405,25 @@ def _add_info(sub) -> None:
         epilog=EPILOG_INFO,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("file", help="a .json or .svg mesh")
+    p.add_argument("file", help="a .json or .svg mesh, or - for stdin")
+    p.add_argument(
+        "--json", action="store_true", help="the report as JSON (schema: docs/formats.md, versioned)"
+    )
     p.set_defaults(func=_cmd_info)
 
 
-def info_lines(mesh) -> list[str]:
-    from .color.palette import to_hex
-    from .metrics import mesh_quality, overlaps, palette_membership
-
-    q = mesh_quality(mesh)
-    problems = mesh.problems()
-    n_colors = len({to_hex(c) for c in mesh.colors})
-    lines = [
-        f"size          {mesh.width:g} x {mesh.height:g} px",
-        f"faces         {q['faces']}",
-        f"vertices      {mesh.n_vertices}",
-        f"fairness      {q['fairness']:.4f}",
-        f"SA<10         {q['sa10']:.2f} %",
-        f"min angle     {q['min_angle']:.2f} deg",
-        f"min area      {q['min_area']:.4g} px^2",
-        f"colors        {n_colors}",
-        f"overlaps      {overlaps(mesh.vertices, mesh.faces)} faces",
-    ]
-    if mesh.palette is not None:
-        lines.append(
-            f"palette       {mesh.palette.name} ({len(mesh.palette)} colors), "
-            f"{100 * palette_membership(mesh):.1f} % of faces exactly on it"
-        )
-    lines.append("valid         yes" if not problems else "valid         NO: " + "; ".join(problems))
-    return lines
-
-
 def _cmd_info(args) -> int:
-    from .export import load
+    import json
 
-    print("\n".join(info_lines(load(args.file))))
+    from .export import load
+    from .info import info_dict, info_lines
+    from .streams import read_input
+
+    mesh = load(read_input(args.file))
+    if args.json:
+        print(json.dumps(info_dict(mesh, None if args.file == "-" else args.file), indent=1))
+    else:
+        print("\n".join(info_lines(mesh)))
     return 0
 
 
@@ -463,11 +482,12 @@ def _add_compare(sub) -> None:
 def _cmd_compare(args) -> int:
     from pathlib import Path
 
-    from .compare import SHEET_FORMATS, check_methods, compare, contact_sheet
+    from .compare import SHEET_FORMATS, check_matplotlib, check_methods, compare, contact_sheet
     from .export import check_writable
     from .image import load_image
     from .semantic import Scorer
 
+    check_matplotlib()
     if Path(args.output).suffix.lower() not in SHEET_FORMATS:
         raise InputError(f"contact sheet {args.output!r}: use one of {', '.join(SHEET_FORMATS)}")
     check_writable(args.output)
@@ -528,10 +548,16 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()  # a closed pipe raises here, inside the handler below, not at exit
+        return status
     except InputError as e:
         sys.stderr.write(f"lowpoly: error: {e}\n")
         return 2
+    except BrokenPipeError:  # the reader of our stdout went away (`lowpoly palettes | head -1`)
+        from .streams import quiet_broken_pipe
+
+        return quiet_broken_pipe()
     except KeyboardInterrupt:
         sys.stderr.write("lowpoly: interrupted\n")
         return 130
