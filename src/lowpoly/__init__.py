@@ -8,6 +8,7 @@
 
 __version__ = "0.1.0"
 
+from .batching import batch  # noqa: E402
 from .color.palette import Palette, builtin_palettes, parse_palette  # noqa: E402
 from .errors import InputError, MeshError  # noqa: E402
 from .export import load, save  # noqa: E402
@@ -25,6 +26,7 @@ __all__ = [
     "parse_palette",
     "load_image",
     "stylize",
+    "batch",
     "render",
     "face_ids",
     "save",

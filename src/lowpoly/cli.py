@@ -107,9 +107,6 @@ def _method_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
 
 
 def _add_stylize(sub) -> None:
-    from .color.faces import MODES, STATS
-    from .methods import METHODS
-
     p = sub.add_parser(
         "stylize",
         help="turn an image into low-poly art (SVG, PNG or JSON)",
@@ -129,6 +126,15 @@ def _add_stylize(sub) -> None:
         metavar="OUT",
         help="output file; its extension picks the format (.svg .png .json); repeat for several",
     )
+    _stylize_flags(p)
+    p.set_defaults(func=_cmd_stylize, owners=_method_flags(p))
+
+
+def _stylize_flags(p) -> None:
+    """Every stylize option after the input and the outputs (`lowpoly batch` takes them all too)."""
+    from .color.faces import MODES, STATS
+    from .methods import METHODS
+
     p.add_argument(
         "--method",
         default="delaunay",
@@ -190,7 +196,6 @@ def _add_stylize(sub) -> None:
     )
     p.add_argument("--width-mm", type=float, default=None, metavar="W", help="physical width for --fabricate")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_stylize, owners=_method_flags(p))
 
 
 def _cmd_stylize(args) -> int:
@@ -505,7 +510,13 @@ def _cmd_compare(args) -> int:
     return 0
 
 
-COMMANDS = [_add_stylize, _add_palettes, _add_info, _add_fabricate, _add_compare]
+def _add_batch(sub) -> None:
+    from .batching.command import add_parser
+
+    add_parser(sub, _stylize_flags, _method_flags)
+
+
+COMMANDS = [_add_stylize, _add_palettes, _add_info, _add_fabricate, _add_compare, _add_batch]
 
 
 def build_parser() -> argparse.ArgumentParser:
