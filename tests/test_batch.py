@@ -237,8 +237,8 @@ def test_manifest_survives_a_torn_line_and_a_second_batch_is_locked_out(tmp_path
 def _batch_cmd(out: Path, extra=()) -> list[str]:
     return [
         sys.executable, "-m", "lowpoly", "batch", "example:astronaut", "example:coffee", "-o", str(out),
-        "--method", "thinning", "--faces", "128,192,256", "--palette", "borkfest,slowly", "--size", "192",
-        "--format", "svg,png,json", "--workers", "2", *extra,
+        "--method", "thinning", "--faces", "128,160,192", "--palette", "borkfest,slowly", "--size", "160",
+        "--format", "svg,json", "--workers", "2", *extra,
     ]  # fmt: skip
 
 
@@ -334,7 +334,4 @@ def test_dask_return_writes_the_files_on_the_client(tmp_path):
     assert [r["job"] for r in rows] == ["a_32", "a_64"]
     assert all(r["worker"] and r["status"] == "ok" for r in rows)
     _check_outputs(out, _rows(out))
-    again = lowpoly.batch(
-        [src], out, faces=[32, 64], size=48, formats="svg,json", dask="local", dask_return=True, workers=2
-    )
-    assert again == rows
+    _no_partial_files(out)

@@ -1,7 +1,8 @@
 """The local executor: a pool of worker processes on this machine (`--workers N`).
 
-With one worker the jobs run in this process. More workers are started with ``spawn`` (no copy of the client's threads or torch state), each with its share of
-the cores (`worker.init_worker`), and are handed at most two jobs each at a time, so a Ctrl-C has little
+With one worker the jobs run in this process. More workers are forked by a ``forkserver`` that has
+imported the pipeline once (no import per worker, no copy of this process's threads), each with its share
+of the cores (`worker.init_worker`), and are handed at most two jobs each at a time, so a Ctrl-C has little
 to cancel. A job whose worker process dies (killed, crashed, out of memory) or that raises an unexpected
 exception is retried up to `retries` times, then recorded as failed; the pool is restarted after a death.
 """
@@ -13,6 +14,7 @@ import os
 from collections import Counter, deque
 from concurrent.futures import FIRST_COMPLETED, CancelledError, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
 
 from .worker import init_worker, run_job
 
@@ -81,10 +83,32 @@ def cpu_count() -> int:
 def _pool(workers: int, threads: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(
         max_workers=workers,
-        mp_context=multiprocessing.get_context("spawn"),
+        mp_context=_forkserver(),
         initializer=init_worker,
         initargs=(threads, os.getpid()),
     )
+
+
+def _forkserver():
+    """A fork server that has imported the pipeline once forks every worker: no import per worker, and no
+    copy of this process's threads (which a plain fork would risk)."""
+    from multiprocessing import forkserver
+
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["lowpoly.pipeline", "lowpoly.batching.worker"])
+    # Python 3.11's fork server ignores this process's sys.path: start it with the folder this lowpoly
+    # came from first on PYTHONPATH, so the workers run this very code
+    here = str(Path(__file__).resolve().parents[2])
+    old = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join([here, old] if old else [here])
+    try:
+        forkserver.ensure_running()
+    finally:
+        if old is None:
+            del os.environ["PYTHONPATH"]
+        else:
+            os.environ["PYTHONPATH"] = old
+    return ctx
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:

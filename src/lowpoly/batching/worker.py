@@ -55,9 +55,14 @@ def limit_threads(threads: int) -> None:
 
 
 def _watch_parent(parent: int) -> None:
-    while os.getppid() == parent:
+    """Exit once the client is gone (killed): its rerun redoes whatever this worker had in hand. (The
+    client need not be this process's parent: a fork server forks the workers.)"""
+    while True:
+        try:
+            os.kill(parent, 0)
+        except ProcessLookupError:
+            os._exit(1)
         time.sleep(0.5)
-    os._exit(1)  # orphaned: the client was killed; its rerun redoes whatever this worker had in hand
 
 
 def run_job(job, out_dir: str | None, image_bytes: bytes | None = None) -> dict:
