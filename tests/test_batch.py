@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
@@ -145,6 +145,23 @@ def test_palette_sweeps_split_back_into_their_palettes(specs):
         else:
             merged.append(s)
     assert split_palettes(",".join(specs)) == merged
+
+
+@settings(deadline=None, max_examples=50)  # the first example imports the methods and scikit-learn
+@given(
+    st.lists(st.integers(2, 4000), min_size=1, max_size=4),
+    st.lists(st.sampled_from(["borkfest", "slowly", "#102030,#fafafa", "auto:4"]), min_size=1, max_size=3),
+    st.lists(st.integers(0, 99), min_size=1, max_size=3),
+    st.lists(st.sampled_from(["delaunay", "thinning", "alps"]), min_size=1, max_size=3),
+)
+def test_every_combination_is_one_job_with_its_own_name(faces, palettes, seeds, methods):
+    sweeps = {"faces": faces, "palette": palettes, "seed": seeds, "method": methods}
+    jobs = make_jobs(["example:astronaut", "example:coffee"], sweeps, {"formats": ["svg"]})
+    n = 2 * len(set(faces)) * len(set(palettes)) * len(set(seeds)) * len(set(methods))
+    assert len(jobs) == n == len({j.key for j in jobs})
+    assert {(j.params["faces"], j.params["palette"], j.params["seed"], j.params["method"]) for j in jobs} == {
+        (f, p, s, m) for f in faces for p in palettes for s in seeds for m in methods
+    }
 
 
 def test_cli_sweep_values_are_checked_item_by_item(capsys, tmp_path):
