@@ -240,6 +240,24 @@ def test_resume_skips_finished_jobs_and_redoes_changed_ones(tmp_path, capsys):
     assert len(_rows(out)) == 2
 
 
+def test_fabrication_files_are_outputs_of_the_job(tmp_path):
+    out = tmp_path / "out"
+    rows = lowpoly.batch(
+        "example:astronaut", out, faces=24, size=32, palette="slowly", fabricate="mosaic", width_mm=120,
+        workers=1,
+    )
+    outs = rows[0]["outputs"]
+    assert "astronaut.svg" in outs and "astronaut-mosaic/mosaic-cut.svg" in outs
+    assert all((out / o).is_file() for o in outs)
+    assert json.loads((out / "astronaut-mosaic" / "report.json").read_text())["kind"] == "mosaic"
+    (out / "astronaut-mosaic" / "bom.csv").unlink()  # a lost fabrication file: the job runs again
+    again = lowpoly.batch(
+        "example:astronaut", out, faces=24, size=32, palette="slowly", fabricate="mosaic", width_mm=120,
+        workers=1,
+    )
+    assert again[0]["status"] == "ok" and (out / "astronaut-mosaic" / "bom.csv").is_file()
+
+
 def test_manifest_survives_a_torn_line_and_a_second_batch_is_locked_out(tmp_path):
     out = tmp_path / "out"
     with Manifest(out) as m:
