@@ -204,6 +204,27 @@ def test_twelve_job_sweep_on_two_workers(tmp_path):
     _no_partial_files(out)
 
 
+def test_a_local_worker_killed_mid_batch_is_replaced_and_its_jobs_retried(tmp_path):
+    out = tmp_path / "out"
+    killed = {}
+
+    def kill_the_first_worker():
+        while not (out / "manifest.jsonl").exists() or not _rows(out):
+            time.sleep(0.05)
+        killed["pid"] = int(_rows(out)[0]["worker"].rsplit(":", 1)[1])
+        os.kill(killed["pid"], signal.SIGKILL)
+
+    killer = threading.Thread(target=kill_the_first_worker, daemon=True)
+    killer.start()
+    rows = lowpoly.batch(
+        "example:astronaut", out, method="thinning", faces=[96, 128, 160, 192], size=160, workers=2
+    )
+    killer.join(timeout=5)
+    assert killed and all(r["status"] == "ok" for r in rows) and len(_rows(out)) == 4
+    assert any(r["attempts"] == 2 for r in rows)  # the jobs in hand when it died ran again
+    _check_outputs(out, _rows(out))
+
+
 def test_a_corrupt_image_is_reported_and_the_others_finish(tmp_path, capsys):
     _photo(tmp_path / "in" / "a.png")
     _photo(tmp_path / "in" / "b.png", "coffee")

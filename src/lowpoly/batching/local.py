@@ -34,8 +34,15 @@ def run_local(jobs, out_dir: str, on_result, workers: int, retries: int = 2) -> 
         while pending or inflight:
             while pending and len(inflight) < 2 * workers:
                 job = pending.popleft()
+                try:
+                    fut = pool.submit(run_job, job, out_dir)
+                except BrokenProcessPool:  # a worker died since the last look: restart, hand it out again
+                    pending.appendleft(job)
+                    _stop(pool)
+                    pool = _pool(workers, threads)
+                    continue
                 attempts[job.key] += 1
-                inflight[pool.submit(run_job, job, out_dir)] = (job, pool)
+                inflight[fut] = (job, pool)
             done, _ = wait(inflight, timeout=0.5, return_when=FIRST_COMPLETED)
             broken = False
             for fut in done:
