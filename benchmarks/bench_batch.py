@@ -97,8 +97,9 @@ def run(quick: bool = False) -> str:
             f"Jobs per minute of one `lowpoly batch` process over {len(PALETTES)} palettes × the first gallery "
             "images, local workers (`--workers`), whole-process wall time with start-up (Python, torch, "
             "numba's cached kernels) and writing the SVGs and the manifest; median of the rounds. The "
-            "2 cores are shared with other work (load average "
-            f"{load:.1f} when the suite started), so the 2-worker speed-up is a floor for an idle machine.",
+            f"2 cores are shared with other work (load average {load:.1f} when the suite started): where "
+            "they are already busy, a second worker competes with other processes instead of filling an "
+            "idle core, so the speed-up column is what this run got, not what an idle machine gets.",
             table(
                 ["method", "faces / size", "jobs", "workers", "rounds", "wall s", "jobs per min", "speed-up"],
                 rows,
