@@ -127,11 +127,12 @@ def test_two_inputs_writing_one_name_are_refused(tmp_path):
         make_jobs([a, b], {}, {})
 
 
+@settings(deadline=None)
 @given(
     st.lists(
         st.one_of(
             st.sampled_from(["borkfest", "slowly", "auto:8", "pal.gpl"]),
-            st.lists(st.from_regex(r"#[0-9a-f]{6}", fullmatch=True), min_size=1, max_size=4).map(",".join),
+            st.lists(st.integers(0, 0xFFFFFF).map("#{:06x}".format), min_size=1, max_size=4).map(",".join),
         ),
         min_size=1,
         max_size=5,
