@@ -9,6 +9,8 @@ import pytest
 from lowpoly.errors import InputError
 from lowpoly.semantic import AESTHETIC_ENV, CLIP_ENV, Scorer, aesthetic_mlp
 
+from .tiny_diffusion import MERGES, VOCAB
+
 
 def test_skipped_with_clear_messages_without_paths():
     scorer, skipped = Scorer.from_paths(None, None, env={})
@@ -19,8 +21,11 @@ def test_skipped_with_clear_messages_without_paths():
 
 def test_missing_folder_is_an_input_error(tmp_path):
     pytest.importorskip("transformers")
-    with pytest.raises(InputError, match="config.json"):
+    with pytest.raises(InputError, match="CLIP model .* never downloaded"):
         Scorer.from_paths(str(tmp_path / "nope"), None, env={})
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="config.json"):
+        Scorer.from_paths(str(tmp_path / "empty"), None, env={})
 
 
 @pytest.fixture(scope="module")
@@ -53,23 +58,8 @@ def tiny_clip(tmp_path_factory):
         projection_dim=8,
     )
     CLIPModel(cfg).save_pretrained(str(d))
-    vocab = {
-        "<|startoftext|>": 0,
-        "<|endoftext|>": 1,
-        "a</w>": 2,
-        "c": 3,
-        "a": 4,
-        "t</w>": 5,
-        "ca": 6,
-        "cat</w>": 7,
-        "o": 8,
-        "d": 9,
-        "g</w>": 10,
-        "do": 11,
-        "dog</w>": 12,
-    }
-    (d / "vocab.json").write_text(json.dumps(vocab))
-    (d / "merges.txt").write_text("#version: 0.2\nc a\nca t</w>\nd o\ndo g</w>\n")
+    (d / "vocab.json").write_text(json.dumps(VOCAB))
+    (d / "merges.txt").write_text(MERGES)
     aes = d.parent / "aesthetic.pth"
     torch.save(aesthetic_mlp(8).state_dict(), aes)
     return d, aes

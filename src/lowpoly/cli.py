@@ -505,7 +505,13 @@ def _cmd_compare(args) -> int:
     return 0
 
 
-COMMANDS = [_add_stylize, _add_palettes, _add_info, _add_fabricate, _add_compare]
+def _add_generate(sub) -> None:
+    from .generate import add_parser
+
+    add_parser(sub)
+
+
+COMMANDS = [_add_stylize, _add_generate, _add_palettes, _add_info, _add_fabricate, _add_compare]
 
 
 def build_parser() -> argparse.ArgumentParser:

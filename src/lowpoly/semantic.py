@@ -4,7 +4,8 @@ LAION aesthetic predictor — only from model files the user already has; nothin
 - CLIPScore: the cosine of the CLIP image embeddings of the render and of the input image; with a text
   prompt, also the cosine between the render's embedding and the prompt's (Hessel et al. 2021 without the
   2.5 scale). Give a local Hugging Face CLIP folder (config.json, weights; vocab.json + merges.txt for
-  prompts) via ``clip=PATH`` or ``LOWPOLY_CLIP_MODEL``.
+  prompts), or a hub id already in the local cache (`lowpoly.models.local_model`), via ``clip=PATH`` or
+  ``LOWPOLY_CLIP_MODEL``.
 - Aesthetic: the LAION "improved aesthetic predictor" (Schuhmann 2023), an MLP 768→1024→128→64→16→1 on the
   L2-normalised CLIP ViT-L/14 image embedding; give its state-dict file (e.g.
   ``sac+logos+ava1-l14-linearMSE.pth``) via ``aesthetic=PATH`` or ``LOWPOLY_AESTHETIC_MODEL``. It needs the
@@ -79,7 +80,10 @@ class Scorer:
         import torch
         from transformers import CLIPModel
 
-        self.clip_path = Path(clip_path)
+        from .models import local_model
+
+        # a folder, or a hub id already in the local cache (the same resolution as the diffusion models)
+        self.clip_path = Path(clip_path) if Path(clip_path).exists() else local_model(clip_path, "CLIP model")
         if not (self.clip_path / "config.json").is_file():
             raise InputError(
                 f"CLIP model folder {str(clip_path)!r} has no config.json: give a local Hugging Face "

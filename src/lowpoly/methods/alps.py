@@ -25,6 +25,7 @@ from ..color.palette import Palette, parse_palette
 from ..errors import InputError
 from ..image import load_image, resize
 from ..mesh import Mesh
+from ..optimize.factory import GUIDANCE_OPTIONS, build_guidance, guidance_options
 from ..sampling import border_count, border_points
 from ..sampling.stipple import saliency_density, stipple
 from ..triangulate import delaunay
@@ -181,7 +182,7 @@ def _alps(
     field = fit_field(
         ColorField(torch.tensor(pal.colors, dtype=torch.float32), seed=seed).to(device), target, seed=seed
     )
-    guide = guidance if guidance is not None else ImageGuidance(target)
+    guide = build_guidance(guidance, ImageGuidance(target), steps=steps, device=device)
     w = Weights() if fairness is None else Weights(fairness=fairness)
     locked = None
     fixed = grid or circle
@@ -299,8 +300,10 @@ def _alps(
         Option("--gamma", "gamma", float, 1.0, "density contrast (> 1 concentrates detail)"),
         Option("--fairness", "fairness", float, 0.02, "weight of the triangle-fairness term"),
         Option("--device", "device", str, "cpu", "torch device: cpu or cuda"),
+        *GUIDANCE_OPTIONS,
     ),
     default_stat="mean",
 )
 def run(image, faces, *, palette=None, colors="argmax", rng, progress=False, stat="mean", **options):
+    options = guidance_options(image, options, rng)  # --guidance sds ...: models loaded and checked here
     return alps(image, faces, palette=palette, colors=colors, rng=rng, progress=progress, **options)
