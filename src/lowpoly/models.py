@@ -134,6 +134,8 @@ class Diffusion:
         for SDXL), in the UNet's dtype on the device."""
         import torch
 
+        if getattr(self.pipe, "text_encoder", None) is None:
+            raise RuntimeError("the text encoders were freed (drop_text_encoders): load the models again")
         with torch.no_grad():
             if self.xl:
                 c, u, pc, pu = self.pipe.encode_prompt(
@@ -155,6 +157,7 @@ class Diffusion:
         return torch.tensor([ids], dtype=self.dtype, device=self.device)
 
     def drop_text_encoders(self) -> None:
+        """Free the text encoders' memory once the prompt is encoded (`encode` then no longer works)."""
         for name in ("text_encoder", "text_encoder_2"):
             if getattr(self.pipe, name, None) is not None:
                 setattr(self.pipe, name, None)
@@ -186,7 +189,8 @@ def _load_controlnet(spec, dtype):
             f"ControlNet {str(spec)!r} is not a diffusers ControlNet folder (no config.json): give the folder "
             "of a depth ControlNet, e.g. one saved by ControlNetModel.save_pretrained"
         )
-    kind = _read_json(cfg).get("_class_name", "")
+    info = _read_json(cfg)
+    kind = info.get("_class_name") or ",".join(info.get("architectures") or [])
     if "ControlNet" not in kind:
         raise InputError(
             f"ControlNet {str(spec)!r}: its config.json describes a {kind or 'non-diffusers'} model"

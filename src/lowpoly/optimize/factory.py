@@ -110,6 +110,7 @@ class GuidancePlan:
         from .sds import SDSGuidance
 
         sds = SDSGuidance(self.models, self.prompt, self.depth, self.config, steps=steps, seed=self.seed)
+        self.models.drop_text_encoders()  # the prompt is encoded: free their (GPU) memory; a plan builds once
         if self.kind == "sds":
             return sds
         return MixedGuidance(image_guidance, sds, self.image_weight, self.sds_weight)
