@@ -184,6 +184,19 @@ def test_cfg_combines_the_two_predictions(sd):
     assert torch.allclose(grads[40.0], grads[0.0] + 40.0 * (grads[1.0] - grads[0.0]), rtol=1e-4, atol=1e-4)
 
 
+def test_v_prediction_is_converted_to_noise(sd):
+    """SD 2.x's v-prediction models: ε = √ᾱ_t·v + √(1 − ᾱ_t)·z_t (the same network read as predicting v)."""
+    import dataclasses
+
+    vmodels = dataclasses.replace(sd, prediction_type="v_prediction")
+    ge, gv = (SDSGuidance(m, "a cat", config=SDSConfig(augment=False)) for m in (sd, vmodels))
+    zt = torch.randn(1, 4, 16, 16, generator=torch.Generator().manual_seed(0))
+    a = sd.alphas_cumprod[450]
+    eps = ge.predictions(zt, 450, ge.control(32, 32))
+    for e, v in zip(eps, gv.predictions(zt, 450, gv.control(32, 32)), strict=True):
+        assert torch.allclose(v, a.sqrt() * e + (1 - a).sqrt() * zt, atol=1e-5)
+
+
 def test_t_schedule():
     cfg = SDSConfig()
     assert t_bounds(0, 200, cfg) == (0.02, 0.98)
@@ -355,11 +368,16 @@ def test_same_seed_same_result_on_cpu(tiny):
         ("dpt", "is not a diffusers pipeline folder (no model_index.json)"),
         ("file", "is a .txt file"),
         ("nobody/uncached-model", "is neither a file, a folder nor a hub id in the local cache"),
+        ("ckpt", "could not be loaded offline"),
     ],
 )
 def test_bad_model_is_one_clear_line_and_exit_2(tiny, tmp_path, capsys, no_network, model, expect):
+    from safetensors.torch import save_file
+
     (tmp_path / "notes.txt").write_text("not a model")
+    save_file({"model.diffusion_model.x": torch.zeros(2)}, str(tmp_path / "bogus.safetensors"))
     spec = {"missing": str(tmp_path / "nope"), "dpt": str(tiny["dpt"]), "file": str(tmp_path / "notes.txt")}
+    spec["ckpt"] = str(tmp_path / "bogus.safetensors")
     out = tmp_path / "x.svg"
     for cmd in (
         ["generate", "a cat", "-o", str(out), "--model", spec.get(model, model)],

@@ -41,7 +41,8 @@ def local_model(spec, what: str) -> Path:
         from huggingface_hub import snapshot_download
 
         try:
-            return Path(snapshot_download(str(spec), local_files_only=True))
+            with _quiet():
+                return Path(snapshot_download(str(spec), local_files_only=True))
         except Exception:  # not in the cache (or a broken cache entry): never fall back to the network
             pass
     raise InputError(
@@ -59,9 +60,16 @@ def _read_json(path: Path) -> dict:
 
 @contextlib.contextmanager
 def _quiet():
-    """Silence the libraries' loading chatter (progress bars, 'accelerate not found', torchvision notes)."""
+    """No network and no chatter while loading: the hub's offline switch is on (diffusers' single-file loader
+    turns ``local_files_only`` off to fetch configs it lacks; offline mode refuses every request), and the
+    libraries' progress bars, warnings and notes are silenced."""
     import logging
     import warnings
+
+    import huggingface_hub.constants as hub
+
+    offline = hub.HF_HUB_OFFLINE
+    hub.HF_HUB_OFFLINE = True
 
     names = ("diffusers", "transformers", "huggingface_hub")
     levels = {n: logging.getLogger(n).level for n in names}
@@ -80,6 +88,7 @@ def _quiet():
             warnings.simplefilter("ignore", FutureWarning)
             yield
     finally:
+        hub.HF_HUB_OFFLINE = offline
         for n, lv in levels.items():
             logging.getLogger(n).setLevel(lv)
         for lib in bars:
@@ -247,10 +256,14 @@ def _load_diffusion(model, controlnet, device, fp16) -> Diffusion:
         except InputError:
             raise
         except Exception as e:
+            why = (
+                "its pipeline's config files are not in the local cache"
+                if type(e).__name__ in ("LocalEntryNotFoundError", "OfflineModeIsEnabled")
+                else f"{type(e).__name__}: {_first(e)}"
+            )
             raise InputError(
-                f"diffusion checkpoint {str(model)!r} could not be loaded offline ({type(e).__name__}: "
-                f"{_first(e)}); single files need their pipeline's configs in the local cache — or give a "
-                "diffusers pipeline folder"
+                f"diffusion checkpoint {str(model)!r} could not be loaded offline ({why}): give a diffusers "
+                "pipeline folder (convert the checkpoint once where the configs can be fetched)"
             ) from None
     else:
         index = p / "model_index.json"
