@@ -17,6 +17,7 @@ examples:
   lowpoly stylize example:astronaut -o astronaut.svg
   lowpoly stylize photo.jpg -o art.svg --method alps --faces 512 --palette borkfest
   lowpoly stylize photo.jpg -o art.svg --method alps --symmetry --palette slowly
+  lowpoly stylize photo.jpg -o fox.svg --method alps --guidance sds --prompt "a red fox" --model models/sd15 --depth-model models/dpt
   lowpoly stylize photo.jpg -o art.svg --method thinning --points 800 --contrast 8 --weights mask.png
   lowpoly stylize photo.jpg -o art.svg --method artistic --faces 1000 --lambda 0.7
   lowpoly stylize photo.jpg -o art.svg -o art.png --faces 512 --palette borkfest
