@@ -8,6 +8,8 @@ import socket
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 pytest.importorskip("diffusers")
 pytest.importorskip("transformers")
@@ -475,3 +477,34 @@ def test_semantic_scores_accept_a_cached_hub_id(tmp_path, monkeypatch, no_networ
     img = np.random.default_rng(0).random((40, 40, 3))
     s = scorer.scores(img, img, prompt="a cat")
     assert s["clip"] == pytest.approx(1.0, abs=1e-5) and -1 <= s["clip_text"] <= 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 500), st.integers(0, 500), st.integers(2, 2000))
+def test_sampled_t_stays_in_the_schedule(step, steps, n_train):
+    cfg = SDSConfig()
+    lo, hi = t_bounds(step, steps, cfg)
+    assert cfg.t_min == lo and cfg.t_max_end <= hi <= cfg.t_max
+    t = sample_timestep(step, steps, n_train, cfg, torch.Generator().manual_seed(step))
+    assert 0 <= t < n_train
+    assert round(lo * n_train) <= t <= max(round(lo * n_train), round(hi * n_train))
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.one_of(
+        st.integers(-50, 9000).map(str),
+        st.tuples(st.integers(0, 9000), st.integers(0, 9000)).map(lambda wh: f"{wh[0]}x{wh[1]}"),
+        st.text(max_size=8),
+    )
+)
+def test_generate_size_is_parsed_or_refused(text):
+    from lowpoly.generate import parse_size
+
+    try:
+        w, h = parse_size(text)
+    except InputError as e:
+        assert "--size" in str(e)
+        return
+    assert 16 <= w <= 8192 and 16 <= h <= 8192
+    assert parse_size(f"{w}x{h}") == (w, h)
