@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import table, timed
+from benchmarks.common import table
 
 PROMPT = "an ice cream cone"
 
@@ -36,17 +36,31 @@ def _device_name(dev: str) -> str:
     return torch.cuda.get_device_name(0) if dev == "cuda" else "CPU (1 torch thread)"
 
 
-def _step_seconds(guide, render, repeat: int) -> float:
-    """Median seconds of one loss + backward to the render."""
+def _paired_steps(guides, render, repeat: int) -> list[tuple[float, float]]:
+    """(median wall s, median CPU s) of one loss + backward to the render for each guide, the guides called in
+    turn (A B A B ...) so that a drift in the machine's speed hits them alike."""
+    import statistics
+
     import torch
 
-    def step():
+    def step(guide):
         render.grad = None
         guide(render).backward()
         if render.is_cuda:
             torch.cuda.synchronize()
 
-    return timed(step, repeat=repeat, warmup=2)[0]
+    for g in guides:  # warm-up
+        step(g)
+        step(g)
+    wall = [[] for _ in guides]
+    cpu = [[] for _ in guides]
+    for _ in range(repeat):
+        for i, g in enumerate(guides):
+            t, c = time.perf_counter(), time.process_time()
+            step(g)
+            wall[i].append(time.perf_counter() - t)
+            cpu[i].append(time.process_time() - c)
+    return [(statistics.median(w), statistics.median(c)) for w, c in zip(wall, cpu, strict=True)]
 
 
 def step_times(root: Path, repeat: int) -> str:
@@ -65,14 +79,20 @@ def step_times(root: Path, repeat: int) -> str:
         render = torch.rand(256, 256, 3, device=dev, requires_grad=True)
         image = ImageGuidance(torch.rand(256, 256, 3, device=dev))
 
-        ts = _step_seconds(g, render, repeat)
-        ti = _step_seconds(image, render, repeat)
-        rows.append([_device_name(dev), 1000 * ts, 1000 * ti, ts / ti])
-    head = ["device", "SDS call + backward (ms)", "image guidance (ms)", "ratio"]
+        (ts, cs), (ti, ci) = _paired_steps([g, image], render, repeat)
+        rows.append([_device_name(dev), 1000 * ts, 1000 * ti, ts / ti, 1000 * cs, 1000 * ci])
+    head = [
+        "device",
+        "SDS + backward, wall (ms)",
+        "image guidance, wall (ms)",
+        "ratio",
+        "SDS CPU (ms)",
+        "image CPU (ms)",
+    ]
     return (
         "### One guidance step on a 256² render (tiny random SD 1.x-style model + depth ControlNet)\n\n"
         + table(head, rows)
-        + "\n\nMedian of the calls after two warm-ups; the tiny model sees 32² pixels (4×16×16 latents), so this "
+        + "\n\nMedians of calls made in turn (SDS, image, SDS, ...) after two warm-ups each; the tiny model sees 32² pixels (4×16×16 latents), so this "
         "is the cost of the plumbing (resize, augmentations, VAE, CFG batch, backward), not of a real UNet.\n"
     )
 
