@@ -129,12 +129,13 @@ def whole_runs(root: Path, quick: bool) -> str:
     main(runs["alps, image guidance"] + common)  # warm-up: numba's compile cache, the libraries' first calls
     rows = []
     for name, args in runs.items():
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         rc = main(args + common)
-        rows.append([name, time.perf_counter() - t, "ok" if rc == 0 else f"exit {rc}"])
+        wall, cpu = time.perf_counter() - t, time.process_time() - c
+        rows.append([name, wall, cpu, "ok" if rc == 0 else f"exit {rc}"])
     return (
         f"### Whole runs on the tiny models (CPU, F = {faces}, {steps} + 10 steps, 128 px)\n\n"
-        + table(["run", "seconds", "result"], rows)
+        + table(["run", "wall s", "CPU s", "result"], rows)
         + "\n\nOne run each in this process after one uncounted warm-up run (the libraries imported, models loaded "
         "from disk every run).\n"
     )

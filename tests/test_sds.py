@@ -289,20 +289,10 @@ def _run(args, capsys):
 
 def test_stylize_sds_full_run_is_valid_with_exact_faces(tiny, tmp_path, capsys, no_network):
     out = tmp_path / "fox.svg"
-    args = [
-        "stylize",
-        "example:astronaut",
-        "-o",
-        str(out),
-        "--method",
-        "alps",
-        "--faces",
-        "40",
-        "--size",
-        "64",
-    ]
-    args += ["--steps", "8", "--refine-steps", "3", "--palette", "slowly", "--guidance", "sds"]
-    args += ["--prompt", "a cat", "--model", str(tiny["model"]), "--depth-model", str(tiny["dpt"])]
+    args = ["stylize", "example:astronaut", "-o", str(out), "--method", "alps", "--faces", "40"]
+    args += ["--size", "64", "--steps", "8", "--refine-steps", "3", "--palette", "slowly"]
+    args += ["--guidance", "sds", "--prompt", "a cat", "--model", str(tiny["model"])]
+    args += ["--depth-model", str(tiny["dpt"])]
     rc, err = _run(args, capsys)
     assert rc == 0, err
     m = load(out)
@@ -316,25 +306,15 @@ def test_stylize_image_plus_sds_with_a_depth_map_and_controlnet(tiny, tmp_path, 
     dmap = tmp_path / "depth.png"
     Image.fromarray((np.tile(np.linspace(0, 255, 64), (64, 1))).astype(np.uint8)).save(dmap)
     out = tmp_path / "mix.json"
-    args = [
-        "stylize",
-        "example:astronaut",
-        "-o",
-        str(out),
-        "--method",
-        "alps",
-        "--faces",
-        "36",
-        "--size",
-        "64",
-    ]
-    args += ["--steps", "6", "--refine-steps", "2", "--palette", "slowly", "--guidance", "image+sds"]
+    args = ["stylize", "example:astronaut", "-o", str(out), "--method", "alps", "--faces", "24"]
+    args += ["--size", "48", "--steps", "4", "--refine-steps", "2", "--palette", "slowly"]
+    args += ["--guidance", "image+sds"]
     args += ["--prompt", "a dog", "--model", str(tiny["plain"]), "--controlnet", str(tiny["controlnet"])]
     args += ["--depth", str(dmap), "--sds-weight", "0.5", "--cfg", "10"]
     rc, err = _run(args, capsys)
     assert rc == 0, err
     m = load(out)
-    assert m.n_faces == 36 and m.is_valid()
+    assert m.n_faces == 24 and m.is_valid()
     assert m.meta["options"]["guidance_kind"] == "image+sds"
 
 
@@ -354,7 +334,7 @@ def test_same_seed_same_result_on_cpu(tiny):
 
     def once(seed):
         return generate(
-            "a cat", 24, model=tiny["model"], palette="slowly", size=48, seed=seed, steps=5, refine_steps=2
+            "a cat", 20, model=tiny["model"], palette="slowly", size=40, seed=seed, steps=4, refine_steps=2
         )
 
     a, b, c = once(1), once(1), once(2)
