@@ -17,6 +17,7 @@ examples:
   lowpoly stylize example:astronaut -o astronaut.svg
   lowpoly stylize photo.jpg -o art.svg --method alps --faces 512 --palette borkfest
   lowpoly stylize photo.jpg -o art.svg --method alps --symmetry --palette slowly
+  lowpoly stylize photo.jpg -o fox.svg --method alps --guidance sds --prompt "a red fox" --model models/sd15 --depth-model models/dpt
   lowpoly stylize photo.jpg -o art.svg --method thinning --points 800 --contrast 8 --weights mask.png
   lowpoly stylize photo.jpg -o art.svg --method artistic --faces 1000 --lambda 0.7
   lowpoly stylize photo.jpg -o art.svg -o art.png --faces 512 --palette borkfest
@@ -536,7 +537,13 @@ def _add_batch(sub) -> None:
     add_parser(sub, _stylize_flags, _method_flags)
 
 
-COMMANDS = [_add_stylize, _add_palettes, _add_info, _add_fabricate, _add_compare, _add_batch]
+def _add_generate(sub) -> None:
+    from .generate import add_parser
+
+    add_parser(sub)
+
+
+COMMANDS = [_add_stylize, _add_generate, _add_palettes, _add_info, _add_fabricate, _add_compare, _add_batch]
 
 
 def build_parser() -> argparse.ArgumentParser:
