@@ -25,6 +25,8 @@ from ..color.palette import Palette, parse_palette
 from ..errors import InputError
 from ..image import load_image, resize
 from ..mesh import Mesh
+from ..plan import DETAIL, color_plan, save_plan
+from ..plan.islands import merge_islands
 from ..sampling import border_count, border_points
 from ..sampling.stipple import saliency_density, stipple
 from ..triangulate import delaunay
@@ -82,6 +84,10 @@ def alps(
     callback=None,
     both: bool = False,
     refine_steps: int = 100,
+    plan: bool = True,
+    detail: float = DETAIL,
+    subject=None,
+    plan_out=None,
 ) -> Mesh:
     """An ALPS low-poly mesh of exactly `faces` faces over `image` (float sRGB, H×W×3).
 
@@ -129,6 +135,10 @@ def alps(
             simplify=simplify,
             callback=callback,
             refine_steps=refine_steps if (both or colors == "argmax") else 0,
+            use_plan=plan,
+            detail=detail,
+            subject=subject,
+            plan_out=plan_out,
         )
     finally:
         torch.set_num_threads(threads)
@@ -161,6 +171,10 @@ def _alps(
     simplify,
     callback,
     refine_steps,
+    use_plan,
+    detail,
+    subject,
+    plan_out,
 ):
     import torch
 
@@ -172,11 +186,20 @@ def _alps(
     torch.manual_seed(seed)
     hgt, wid = image.shape[:2]
     pal = palette if palette is not None else parse_palette("auto:16", image, seed % 1000)
-    dens = _density_map(density, image, gamma)
-    # the guidance target: the input mapped softly onto the palette (Sec. 4.1.1), at the render resolution
+    # the guidance target: the color plan (subject, bold regions, palette colors chosen per part), or with
+    # plan=False the input mapped softly onto the palette (Sec. 4.1.1); at the render resolution
+    the_plan = None
+    if use_plan:
+        the_plan = color_plan(image, pal, subject=subject, detail=detail, seed=seed, faces=faces)
+        if plan_out is not None:
+            save_plan(the_plan, plan_out)
+    if the_plan is not None and density is None:
+        dens = the_plan.density()
+    else:
+        dens = _density_map(density, image, gamma)
     s = render_size / max(wid, hgt)
     rw, rh = max(2, int(round(wid * s))), max(2, int(round(hgt * s)))
-    target_np = resize(pal.map_image(image, "soft"), rw, rh)
+    target_np = resize(the_plan.rgb if the_plan is not None else pal.map_image(image, "soft"), rw, rh)
     target = torch.tensor(target_np, dtype=torch.float32, device=device)
     field = fit_field(
         ColorField(torch.tensor(pal.colors, dtype=torch.float32), seed=seed).to(device), target, seed=seed
@@ -239,6 +262,8 @@ def _alps(
     for mode in ("softmax", "argmax"):
         hard = mode == "argmax"
         idx = res.argmax if hard else res.field_argmax
+        if hard and the_plan is not None:  # no one-face confetti, except the plan's kept features
+            idx = merge_islands(res.argmax_mesh, idx, keep=the_plan.on_features(res.argmax_mesh))
         cols = pal.colors[idx] if hard else res.softmax
         out = (res.argmax_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
@@ -298,6 +323,30 @@ def _alps(
         ),
         Option("--gamma", "gamma", float, 1.0, "density contrast (> 1 concentrates detail)"),
         Option("--fairness", "fairness", float, 0.02, "weight of the triangle-fairness term"),
+        Option(
+            "--detail",
+            "detail",
+            float,
+            DETAIL,
+            "abstraction: 0 = few bold regions, 1 = many small ones (the color plan's detail)",
+        ),
+        Option(
+            "--subject",
+            "subject",
+            str,
+            None,
+            "grayscale mask of the subject: white = subject, black = background, gray = decide",
+            metavar="MASK",
+        ),
+        Option("--plan-out", "plan_out", str, None, "also write the color plan as a PNG", metavar="PNG"),
+        Option(
+            "--no-plan",
+            "plan",
+            None,
+            True,
+            "no color plan: steer towards the palette-mapped photo (the paper's image guidance)",
+            action="store_false",
+        ),
         Option("--device", "device", str, "cpu", "torch device: cpu or cuda"),
     ),
     default_stat="mean",
