@@ -32,6 +32,8 @@ from ..sampling.stipple import saliency_density, stipple
 from ..triangulate import delaunay
 from .registry import Option, register
 
+SHARPEN = 0.3  # final softmax temperature: the softmax version reads as flat palette colors, as ALPS' do
+
 
 def initial_mesh(
     width: int, height: int, faces: int, density: np.ndarray, rng: np.random.Generator, iterations: int = 20
@@ -86,6 +88,7 @@ def alps(
     refine_steps: int = 100,
     plan: bool = True,
     detail: float = DETAIL,
+    sharpen: float = SHARPEN,
     subject=None,
     plan_out=None,
 ) -> Mesh:
@@ -137,6 +140,7 @@ def alps(
             refine_steps=refine_steps if (both or colors == "argmax") else 0,
             use_plan=plan,
             detail=detail,
+            sharpen=sharpen,
             subject=subject,
             plan_out=plan_out,
         )
@@ -173,6 +177,7 @@ def _alps(
     refine_steps,
     use_plan,
     detail,
+    sharpen,
     subject,
     plan_out,
 ):
@@ -256,6 +261,7 @@ def _alps(
         progress=progress,
         callback=callback,
         refine_steps=refine_steps,
+        sharpen=sharpen,
     )
     outs = {}
     keep = palette is not None
@@ -338,6 +344,7 @@ def _alps(
             "grayscale mask of the subject: white = subject, black = background, gray = decide",
             metavar="MASK",
         ),
+        Option("--sharpen", "sharpen", float, SHARPEN, "final softmax temperature (1 = the paper's softmax)"),
         Option("--plan-out", "plan_out", str, None, "also write the color plan as a PNG", metavar="PNG"),
         Option(
             "--no-plan",

@@ -59,6 +59,7 @@ class ColorField(nn.Module):
                     layer.bias.copy_(torch.rand(layer.bias.shape, generator=gen) * 2 * bound - bound)
         w = torch.randn(P, q, generator=gen)
         self.W = nn.Parameter(w / w.norm(dim=1, keepdim=True))
+        self.temperature = 1.0  # softmax temperature: below 1 sharpens the mixes towards flat palette colors
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:
         """Sinusoidal positional encoding PE(x) of (N, 2) positions in [0, 1]²."""
@@ -70,8 +71,8 @@ class ColorField(nn.Module):
         return self.mlp(self.encode(x)) @ self.W.T
 
     def weights(self, x: torch.Tensor) -> torch.Tensor:
-        """(N, P) softmax palette coefficients s_k(x) (Eq. 1)."""
-        return torch.softmax(self.logits(x), dim=1)
+        """(N, P) softmax palette coefficients s_k(x) (Eq. 1), at the field's `temperature`."""
+        return torch.softmax(self.logits(x) / self.temperature, dim=1)
 
     def colors(self, x: torch.Tensor) -> torch.Tensor:
         """(N, 3) convex palette mixes c(x) = Σ_k s_k(x) p_k (Eq. 2)."""

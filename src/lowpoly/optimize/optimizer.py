@@ -178,6 +178,7 @@ def optimize(
     callback=None,
     refine_steps: int = 0,
     refine_fairness: float = 0.905,
+    sharpen: float = 1.0,
 ) -> Result:
     """Optimize `mesh` (and the color field) under `guidance` down to exactly `faces` faces.
 
@@ -224,6 +225,9 @@ def optimize(
     refine_steps, refine_fairness : int, float
         Steps of the argmax refinement after the main loop (`lowpoly.optimize.refine`; 0: the argmax
         version is the field's argmax on the softmax geometry, as in the paper) and its mean-fairness target.
+    sharpen : float
+        Final softmax temperature of the color field, reached linearly over the main loop (1: the paper's
+        softmax; lower values make the softmax version read as flat palette colors).
     """
     weights = weights or Weights()
     dev = torch.device(device)
@@ -262,6 +266,7 @@ def optimize(
             bar.update(1)
 
     for step in range(steps):
+        color_field.temperature = 1.0 - (1.0 - sharpen) * step / max(steps - 1, 1)
         if step in plan:
             with torch.no_grad():
                 cols = (

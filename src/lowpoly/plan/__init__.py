@@ -69,9 +69,11 @@ class Plan:
         b[:-1, :] |= dy
         return b
 
-    def density(self, floor: float = 0.15, subject: float = 0.45, edges: float = 0.4) -> np.ndarray:
-        """Where the mesh should spend its faces: a `floor` everywhere, more on the subject, most along the
-        plan's boundaries and on features. Mean 1."""
+    def density(
+        self, floor: float = 0.15, subject: float = 0.45, edges: float = 0.4, features: float = 1.2
+    ) -> np.ndarray:
+        """Where the mesh should spend its faces: a `floor` everywhere, more on the subject, more along the
+        plan's boundaries, most on the small kept features (so they get faces of their own). Mean 1."""
         h, w = self.index.shape
         sigma = max(1.0, 0.012 * max(h, w))
         near = cv2.GaussianBlur(self.boundaries.astype(np.float32), (0, 0), sigma)
@@ -79,7 +81,7 @@ class Plan:
         feat = cv2.GaussianBlur(self.features.astype(np.float32), (0, 0), sigma)
         feat = feat / max(float(feat.max()), 1e-9)
         subj = cv2.GaussianBlur(self.subject.astype(np.float32), (0, 0), 2 * sigma)
-        d = floor + subject * subj + edges * np.maximum(near, feat)
+        d = floor + subject * subj + edges * near + features * feat
         return (d / d.mean()).astype(np.float64)
 
     def on_features(self, mesh, share: float = 0.3) -> np.ndarray:
@@ -207,7 +209,10 @@ def color_plan(
     labels, means, is_bg = segment(small, subj.mask, k_subject, k_background, min_area, seed, lab=lab)
     n = len(means)
     area = np.bincount(labels.ravel(), minlength=n).astype(np.float64)
-    idx = assign_colors(means, area, _border_lengths(labels, n), is_bg, palette.oklab, seed=seed)
+    lrange = tuple(np.percentile(lab[..., 0], [2, 98]))
+    idx = assign_colors(
+        means, area, _border_lengths(labels, n), is_bg, palette.oklab, seed=seed, lightness_range=lrange
+    )
     pal_small = idx[labels]
     feat_small = _features(labels, lab[..., 0], n, min_area)
     index = _upsample_index(pal_small, len(palette), w, h)

@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import numpy as np
 
-HUE_WEIGHT = 2.0  # weight of the a/b distance against the lightness distance in the fidelity term
+HUE_WEIGHT = 4.0  # weights of the hue and chroma differences against the lightness difference (fidelity)
+CHROMA_WEIGHT = 1.0
+STRETCH = 0.7  # how far the photo's lightness range is stretched onto the palette's (1 = all the way)
 ORDER_WEIGHT = 4.0
 CONTRAST_WEIGHT = 0.5
 SUBJECT_CONTRAST = 0.22  # Oklab distance the subject keeps from the background it touches
@@ -31,17 +33,23 @@ PART_CONTRAST = 0.12  # the most contrast asked between two neighbouring parts (
 ORDER_SLACK = 0.04  # lightness difference in the photo below which two regions have no order to keep
 
 
-def matched(means: np.ndarray, area: np.ndarray, palette: np.ndarray) -> np.ndarray:
-    """Region colors (K, 3) Oklab moved into the palette's range: lightness stretched linearly from the
-    regions' area-weighted 2–98 % range onto the palette's, chroma scaled by the ratio of typical chromas."""
-    order = np.argsort(means[:, 0])
-    cum = np.cumsum(area[order]) / max(area.sum(), 1e-12)
-    lo = means[order, 0][np.searchsorted(cum, 0.02).clip(0, len(order) - 1)]
-    hi = means[order, 0][np.searchsorted(cum, 0.98).clip(0, len(order) - 1)]
+def matched(means: np.ndarray, area: np.ndarray, palette: np.ndarray, lightness_range=None) -> np.ndarray:
+    """Region colors (K, 3) Oklab moved into the palette's range: lightness stretched linearly from
+    `lightness_range` (the photo's 2–98 % pixel lightness; default the regions' own) onto the palette's, by
+    `STRETCH` of the way, and chroma scaled by the ratio of typical chromas."""
+    if lightness_range is None:
+        order = np.argsort(means[:, 0])
+        cum = np.cumsum(area[order]) / max(area.sum(), 1e-12)
+        lightness_range = (
+            means[order, 0][np.searchsorted(cum, 0.02).clip(0, len(order) - 1)],
+            means[order, 0][np.searchsorted(cum, 0.98).clip(0, len(order) - 1)],
+        )
+    lo, hi = lightness_range
     pl = palette[:, 0]
     out = means.copy()
     if hi - lo > 1e-3:
-        out[:, 0] = pl.min() + np.clip((means[:, 0] - lo) / (hi - lo), 0, 1) * (pl.max() - pl.min())
+        t = pl.min() + np.clip((means[:, 0] - lo) / (hi - lo), 0, 1) * (pl.max() - pl.min())
+        out[:, 0] = means[:, 0] + STRETCH * (t - means[:, 0])
     chroma = np.hypot(means[:, 1], means[:, 2])
     c_img = float(np.sqrt((area * chroma**2).sum() / max(area.sum(), 1e-12)))
     c_pal = float(np.sqrt((np.hypot(palette[:, 1], palette[:, 2]) ** 2).mean()))
@@ -50,11 +58,20 @@ def matched(means: np.ndarray, area: np.ndarray, palette: np.ndarray) -> np.ndar
     return out
 
 
-def energy_terms(means, area, border, is_bg, palette):
+def color_distance2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Weighted squared Oklab difference (..., ) split into lightness, chroma and hue (CIE ΔH form), so a
+    chromatic part keeps its hue family rather than only its lightness."""
+    cx, cy = np.hypot(x[..., 1], x[..., 2]), np.hypot(y[..., 1], y[..., 2])
+    dab2 = (x[..., 1] - y[..., 1]) ** 2 + (x[..., 2] - y[..., 2]) ** 2
+    dh2 = np.maximum(dab2 - (cx - cy) ** 2, 0.0)
+    return (x[..., 0] - y[..., 0]) ** 2 + CHROMA_WEIGHT * (cx - cy) ** 2 + HUE_WEIGHT * dh2
+
+
+def energy_terms(means, area, border, is_bg, palette, lightness_range=None):
     """Unary (K, P) and pairwise (K, K, P, P) costs of the labelling (see the module docstring)."""
     k, p = len(means), len(palette)
-    m = matched(means, area, palette)
-    d2 = ((m[:, None, :] - palette[None]) ** 2 * np.array([1.0, HUE_WEIGHT, HUE_WEIGHT])).sum(-1)
+    m = matched(means, area, palette, lightness_range)
+    d2 = color_distance2(m[:, None, :], palette[None])
     unary = area[:, None] * d2 / max(area.sum(), 1e-12)
     pal_d = np.linalg.norm(palette[:, None] - palette[None], axis=-1)  # P×P
     pal_l = palette[:, 0]
@@ -96,11 +113,12 @@ def assign_colors(
     palette: np.ndarray,
     restarts: int = 48,
     seed: int = 0,
+    lightness_range=None,
 ) -> np.ndarray:
     """Palette index (K,) for each region; `means` Oklab (K, 3), `area` (K,), `border` (K, K) shared border
-    lengths, `is_bg` (K,) bool, `palette` Oklab (P, 3)."""
+    lengths, `is_bg` (K,) bool, `palette` Oklab (P, 3); `lightness_range` the photo's (low, high)."""
     k, p = len(means), len(palette)
-    unary, pair = energy_terms(means, area, border, is_bg, palette)
+    unary, pair = energy_terms(means, area, border, is_bg, palette, lightness_range)
     rng = np.random.default_rng(seed)
     best, best_e = None, np.inf
     for r in range(restarts):

@@ -1,0 +1,167 @@
+"""The color plan (lowpoly.plan): determinism, palette membership, subject/background contrast, lightness
+order, user subject masks, island merging, and the alps results steered by it."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from lowpoly.color.palette import parse_palette
+from lowpoly.color.space import srgb_to_oklab
+from lowpoly.errors import InputError
+from lowpoly.plan import color_plan
+from lowpoly.plan.assign import assign_colors
+from lowpoly.plan.islands import merge_islands
+
+
+def disc_on_ground(size=128, seed=0, color=(0.85, 0.3, 0.1), ground=(0.35, 0.55, 0.3)):
+    """A colored disc on a textured (noisy, striped) ground: a clear figure."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[:size, :size]
+    img = np.empty((size, size, 3), np.float32)
+    img[:] = ground
+    img += 0.08 * np.sin(xx / 3.0)[..., None] + 0.06 * rng.standard_normal((size, size, 1))
+    disc = (yy - size / 2) ** 2 + (xx - size / 2) ** 2 < (size / 4) ** 2
+    img[disc] = color
+    return np.clip(img, 0, 1), disc
+
+
+def striped_subject(size=128):
+    """A light disc with a dark band across it on a mid-gray ground: the band must stay darker."""
+    yy, xx = np.mgrid[:size, :size]
+    img = np.full((size, size, 3), 0.45, np.float32)
+    disc = (yy - size / 2) ** 2 + (xx - size / 2) ** 2 < (size / 3) ** 2
+    img[disc] = [0.95, 0.85, 0.6]
+    band = disc & (np.abs(yy - size / 2) < size / 10)
+    img[band] = [0.3, 0.15, 0.1]
+    return img, disc & ~band, band
+
+
+@pytest.mark.parametrize("palette", ["borkfest", "eulbink", "imperial", "slowly"])
+def test_subject_stands_out_from_its_ground(palette):
+    img, disc = disc_on_ground()
+    plan = color_plan(img, parse_palette(palette), seed=0)
+    inner = np.zeros_like(disc)
+    c = disc.shape[0] // 2
+    inner[c - 10 : c + 10, c - 10 : c + 10] = True
+    ring = ~disc
+    ring[c // 4 : -c // 4, c // 4 : -c // 4] &= False  # the ground near the border, well away from the disc
+    fg = np.bincount(plan.index[inner]).argmax()
+    bg = np.bincount(plan.index[ring]).argmax()
+    assert fg != bg
+    assert (plan.subject[inner]).mean() > 0.9 and (plan.subject[ring]).mean() < 0.1
+
+
+def test_plan_uses_only_palette_colors_and_is_deterministic():
+    img, _ = disc_on_ground(seed=3)
+    pal = parse_palette("neon-space")
+    a = color_plan(img, pal, seed=5)
+    b = color_plan(img, pal, seed=5)
+    assert np.array_equal(a.index, b.index)
+    assert a.index.min() >= 0 and a.index.max() < len(pal)
+    cols = np.unique(a.rgb.reshape(-1, 3), axis=0)
+    assert all(np.abs(pal.colors - c).max(axis=1).min() < 1e-6 for c in cols)
+
+
+@pytest.mark.parametrize("palette", ["borkfest", "mushroom", "slowly", "sirens-at-night"])
+def test_lightness_order_inside_the_subject_is_kept(palette):
+    img, light, band = striped_subject()
+    pal = parse_palette(palette)
+    plan = color_plan(img, pal, seed=0)
+    L = srgb_to_oklab(pal.colors)[:, 0]
+    lit = L[np.bincount(plan.index[light]).argmax()]
+    dark = L[np.bincount(plan.index[band]).argmax()]
+    assert dark < lit
+
+
+def test_user_subject_mask_overrides_the_estimate():
+    img, disc = disc_on_ground()
+    # the user says: the subject is the top-left quarter, not the disc
+    mask = np.zeros(disc.shape, np.float32)
+    mask[:48, :48] = 1.0
+    plan = color_plan(img, parse_palette("borkfest"), subject=mask, seed=0)
+    assert plan.subject[:48, :48].all()
+    assert not plan.subject[64, 64]
+    gray = np.full(disc.shape, 0.5, np.float32)  # all gray: the estimate decides
+    auto = color_plan(img, parse_palette("borkfest"), seed=0)
+    assert np.array_equal(color_plan(img, parse_palette("borkfest"), subject=gray, seed=0).subject, auto.subject)
+
+
+@pytest.mark.parametrize("bad", [-0.1, 1.5, "high", True, float("nan")])
+def test_bad_detail_is_refused(bad):
+    img, _ = disc_on_ground(size=48)
+    with pytest.raises(InputError, match="detail"):
+        color_plan(img, parse_palette("borkfest"), detail=bad)
+
+
+def test_more_detail_gives_more_regions():
+    img = np.random.default_rng(0).random((8, 8, 3)).astype(np.float32)
+    img = np.kron(img, np.ones((16, 16, 1), np.float32))
+    pal = parse_palette("auto:12", img)
+    n = [len(np.unique(color_plan(img, pal, detail=d, seed=0).index)) for d in (0.0, 1.0)]
+    assert n[0] < n[1]
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    k=st.integers(1, 6),
+    p=st.integers(1, 8),
+    seed=st.integers(0, 1000),
+)
+def test_assignment_is_a_local_minimum(k, p, seed):
+    """No single region can change its color and lower the energy (ICM's fixed point), and indices are valid."""
+    from lowpoly.plan.assign import energy_terms, total_energy
+
+    rng = np.random.default_rng(seed)
+    means = np.column_stack([rng.random(k), 0.2 * rng.random((k, 2)) - 0.1])
+    area = rng.random(k) + 0.05
+    border = rng.random((k, k)) * (rng.random((k, k)) < 0.5)
+    border = border + border.T
+    np.fill_diagonal(border, 0)
+    is_bg = rng.random(k) < 0.3
+    pal = np.column_stack([rng.random(p), 0.2 * rng.random((p, 2)) - 0.1])
+    lab = assign_colors(means, area, border, is_bg, pal, restarts=4, seed=seed)
+    assert lab.shape == (k,) and lab.min() >= 0 and lab.max() < p
+    unary, pair = energy_terms(means, area, border, is_bg, pal)
+    e = total_energy(lab, unary, pair)
+    for i in range(k):
+        for c in range(p):
+            alt = lab.copy()
+            alt[i] = c
+            assert total_energy(alt, unary, pair) >= e - 1e-9
+
+
+def test_merge_islands_leaves_no_unkept_one_face_island():
+    from lowpoly.mesh import Mesh
+    from lowpoly.triangulate import delaunay
+
+    rng = np.random.default_rng(1)
+    pts = np.concatenate([[[0, 0], [64, 0], [0, 64], [64, 64]], rng.random((60, 2)) * 62 + 1])
+    m = Mesh(pts, delaunay(pts), 64, 64)
+    idx = rng.integers(0, 3, m.n_faces)
+    keep = np.zeros(m.n_faces, bool)
+    keep[:3] = True
+    out = merge_islands(m, idx, keep=keep, passes=10)
+    a, b = m.face_adjacency.T
+    same = np.zeros(m.n_faces, int)
+    np.add.at(same, a, out[a] == out[b])
+    np.add.at(same, b, out[a] == out[b])
+    assert ((same > 0) | keep).all()
+    assert np.array_equal(out[keep], idx[keep])
+
+
+def test_alps_with_plan_is_valid_exact_and_palette_only(tmp_path):
+    from lowpoly import stylize
+
+    img, disc = disc_on_ground(size=96)
+    out = tmp_path / "plan.png"
+    for colors in ("argmax", "softmax"):
+        m = stylize(img, method="alps", faces=96, palette="borkfest", colors=colors, steps=30,
+                    refine_steps=10, seed=2, plan_out=str(out))
+        m.validate()
+        assert m.n_faces == 96
+        assert m.fairness.mean() > 0.8 and np.degrees(m.angles.min()) >= 10 - 1e-6
+        if colors == "argmax":
+            assert set(np.unique(m.palette_index)) <= set(range(len(m.palette)))
+            assert np.abs(m.palette.colors[m.palette_index] - m.colors).max() < 1e-9
+    assert out.exists()
