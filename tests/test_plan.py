@@ -84,7 +84,9 @@ def test_user_subject_mask_overrides_the_estimate():
     assert not plan.subject[64, 64]
     gray = np.full(disc.shape, 0.5, np.float32)  # all gray: the estimate decides
     auto = color_plan(img, parse_palette("borkfest"), seed=0)
-    assert np.array_equal(color_plan(img, parse_palette("borkfest"), subject=gray, seed=0).subject, auto.subject)
+    assert np.array_equal(
+        color_plan(img, parse_palette("borkfest"), subject=gray, seed=0).subject, auto.subject
+    )
 
 
 @pytest.mark.parametrize("bad", [-0.1, 1.5, "high", True, float("nan")])
@@ -156,8 +158,17 @@ def test_alps_with_plan_is_valid_exact_and_palette_only(tmp_path):
     img, disc = disc_on_ground(size=96)
     out = tmp_path / "plan.png"
     for colors in ("argmax", "softmax"):
-        m = stylize(img, method="alps", faces=96, palette="borkfest", colors=colors, steps=30,
-                    refine_steps=10, seed=2, plan_out=str(out))
+        m = stylize(
+            img,
+            method="alps",
+            faces=96,
+            palette="borkfest",
+            colors=colors,
+            steps=30,
+            refine_steps=10,
+            seed=2,
+            plan_out=str(out),
+        )
         m.validate()
         assert m.n_faces == 96
         assert m.fairness.mean() > 0.8 and np.degrees(m.angles.min()) >= 10 - 1e-6

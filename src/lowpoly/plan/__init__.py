@@ -31,7 +31,6 @@ import numpy as np
 
 from .._check import check_seed
 from ..color.palette import Palette
-from ..color.space import srgb_to_oklab
 from ..errors import InputError
 from .assign import assign_colors
 from .regions import segment, smooth

@@ -149,7 +149,8 @@ def segment(
     labels = mode_filter(labels, n, radius)
     labels = merge_small(labels, lab[..., 0], n, min_area)
     counts = np.bincount(labels.ravel(), minlength=n)
-    means = np.stack([np.bincount(labels.ravel(), flat[:, c], n) for c in range(3)], 1) / np.maximum(
-        counts, 1
-    )[:, None]
+    means = (
+        np.stack([np.bincount(labels.ravel(), flat[:, c], n) for c in range(3)], 1)
+        / np.maximum(counts, 1)[:, None]
+    )
     return labels, means, is_bg

@@ -50,16 +50,25 @@ class Subject:
 
 
 def _superpixels(lab: np.ndarray, n: int, seed: int) -> np.ndarray:
-    return slic(lab, n_segments=n, compactness=10.0, start_label=0, channel_axis=-1,
-                convert2lab=False, enforce_connectivity=True)
+    return slic(
+        lab,
+        n_segments=n,
+        compactness=10.0,
+        start_label=0,
+        channel_axis=-1,
+        convert2lab=False,
+        enforce_connectivity=True,
+    )
 
 
 def _adjacency(seg: np.ndarray, n: int) -> np.ndarray:
     """(E, 2) pairs of 4-connected neighbouring superpixels."""
-    pairs = np.concatenate([
-        np.stack([seg[:, 1:].ravel(), seg[:, :-1].ravel()], 1),
-        np.stack([seg[1:, :].ravel(), seg[:-1, :].ravel()], 1),
-    ])
+    pairs = np.concatenate(
+        [
+            np.stack([seg[:, 1:].ravel(), seg[:, :-1].ravel()], 1),
+            np.stack([seg[1:, :].ravel(), seg[:-1, :].ravel()], 1),
+        ]
+    )
     pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     pairs = np.sort(pairs, axis=1)
     return np.unique(pairs, axis=0)
@@ -96,8 +105,13 @@ def boundary_saliency(image: np.ndarray, n_superpixels: int = 300, seed: int = 0
     w_fg = ctr / max(ctr.max(), 1e-12)
     # saliency optimization (Eq. 7): min Σ w_bg s² + Σ w_fg (s − 1)² + Σ w_ij (s_i − s_j)²
     w_ij = np.exp(-(d_app**2) / (2 * SIGMA_COLOR**2)) + 0.1
-    lap = coo_matrix((np.concatenate([-w_ij, -w_ij]), (np.concatenate([pairs[:, 0], pairs[:, 1]]),
-                      np.concatenate([pairs[:, 1], pairs[:, 0]]))), shape=(n, n)).toarray()
+    lap = coo_matrix(
+        (
+            np.concatenate([-w_ij, -w_ij]),
+            (np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])),
+        ),
+        shape=(n, n),
+    ).toarray()
     lap[np.diag_indices(n)] = -lap.sum(axis=1)
     a = np.diag(w_bg + w_fg) + lap
     s = np.linalg.solve(a, w_fg)
@@ -114,9 +128,10 @@ def _grabcut(image: np.ndarray, saliency: np.ndarray, prior: np.ndarray | None, 
     if prior is not None:  # the user's mask: white and black are sure, gray is left to the estimate
         gc[prior >= 0.75] = cv2.GC_FGD
         gc[prior <= 0.25] = cv2.GC_BGD
-    if not ((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)).any() or not (
-        (gc == cv2.GC_BGD) | (gc == cv2.GC_PR_BGD)
-    ).any():
+    if (
+        not ((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)).any()
+        or not ((gc == cv2.GC_BGD) | (gc == cv2.GC_PR_BGD)).any()
+    ):
         return gc == cv2.GC_FGD if prior is not None else saliency > 0.5
     cv2.setRNGSeed(int(seed))
     bgd, fgd = np.zeros((1, 65)), np.zeros((1, 65))
