@@ -28,11 +28,13 @@ BACKGROUND_SPLIT = 0.15  # Oklab distance between two background clusters that k
 FEATURE_CONTRAST = 0.12  # Oklab lightness step that makes a small piece a feature worth keeping
 
 
-def smooth(image: np.ndarray, spatial: float = 6.0, color: float = 18.0) -> np.ndarray:
-    """Edge-preserving smoothing (OpenCV mean-shift filtering) of an sRGB float image; returns Oklab."""
+def smooth(image: np.ndarray, spatial: float = 8.0, color: float = 20.0) -> np.ndarray:
+    """Edge-preserving smoothing of an sRGB float image — OpenCV mean-shift filtering, then a bilateral
+    pass that flattens what texture is left (seeds on a bun, fur) — returned in Oklab."""
     u8 = (np.clip(image, 0, 1) * 255 + 0.5).astype(np.uint8)
     out = cv2.pyrMeanShiftFiltering(np.ascontiguousarray(u8[..., ::-1]), spatial, color)[..., ::-1]
-    return srgb_to_oklab(out.astype(np.float64) / 255.0)
+    out = cv2.bilateralFilter(out.astype(np.float32) / 255.0, 9, 0.12, spatial)
+    return srgb_to_oklab(np.clip(out, 0, 1).astype(np.float64))
 
 
 def _kmeans(x: np.ndarray, k: int, seed: int, sample: int = 6000) -> tuple[np.ndarray, np.ndarray]:
@@ -145,7 +147,7 @@ def segment(
     n = sum(len(c) for c, _ in parts)
     is_bg = np.concatenate([np.full(len(c), not inside) for c, inside in parts])
     labels = labels.reshape(subject.shape)
-    radius = max(1, int(round(0.25 * np.sqrt(min_area))))
+    radius = max(1, int(round(0.35 * np.sqrt(min_area))))
     labels = mode_filter(labels, n, radius)
     labels = merge_small(labels, lab[..., 0], n, min_area)
     counts = np.bincount(labels.ravel(), minlength=n)
