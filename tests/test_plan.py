@@ -176,3 +176,36 @@ def test_alps_with_plan_is_valid_exact_and_palette_only(tmp_path):
             assert set(np.unique(m.palette_index)) <= set(range(len(m.palette)))
             assert np.abs(m.palette.colors[m.palette_index] - m.colors).max() < 1e-9
     assert out.exists()
+
+
+@pytest.mark.parametrize("method", ["delaunay", "thinning"])
+def test_plan_colors_for_any_method(method, tmp_path):
+    from lowpoly import stylize
+
+    img, disc = disc_on_ground(size=96)
+    m = stylize(
+        img,
+        method=method,
+        faces=120,
+        palette="borkfest",
+        colors="plan",
+        seed=1,
+        plan_out=str(tmp_path / "p.png"),
+    )
+    m.validate()
+    assert m.n_faces == 120 and (tmp_path / "p.png").exists()
+    assert np.abs(m.palette.colors[m.palette_index] - m.colors).max() < 1e-9
+    # the faces over the disc's centre and those over the ground's corners differ in color
+    c = m.centroids
+    centre = np.hypot(c[:, 0] - 48, c[:, 1] - 48) < 12
+    corner = (np.minimum(c[:, 0], 96 - c[:, 0]) < 12) & (np.minimum(c[:, 1], 96 - c[:, 1]) < 12)
+    assert np.bincount(m.palette_index[centre]).argmax() != np.bincount(m.palette_index[corner]).argmax()
+
+
+def test_plan_out_without_a_palette_is_refused(tmp_path):
+    from lowpoly import stylize
+
+    img, _ = disc_on_ground(size=48)
+    with pytest.raises(InputError, match="plan"):
+        stylize(img, method="delaunay", faces=40, plan_out=str(tmp_path / "p.png"))
+    assert not (tmp_path / "p.png").exists()

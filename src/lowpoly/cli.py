@@ -107,8 +107,10 @@ def _method_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
 
 
 def _add_stylize(sub) -> None:
-    from .color.faces import MODES, STATS
+    from .color.faces import STATS
     from .methods import METHODS
+    from .pipeline import COLOR_MODES
+    from .plan import DETAIL
 
     p = sub.add_parser(
         "stylize",
@@ -146,11 +148,26 @@ def _add_stylize(sub) -> None:
     )
     p.add_argument(
         "--colors",
-        choices=MODES,
+        choices=COLOR_MODES,
         default=None,
-        help="argmax: exact palette colors; softmax: palette mixes; mean: no palette "
-        "(default: argmax with a palette, else mean)",
+        help="argmax: exact palette colors; softmax: palette mixes; mean: no palette; plan: the color "
+        "plan's color per face (any method) (default: argmax with a palette, else mean)",
     )
+    p.add_argument(
+        "--detail",
+        type=float,
+        default=DETAIL,
+        metavar="D",
+        help="color plan: 0 = few bold regions ... 1 = many small ones (default %(default)s)",
+    )
+    p.add_argument(
+        "--subject",
+        default=None,
+        metavar="MASK",
+        help="color plan: grayscale image of the subject (white = subject, black = background, "
+        "gray = let the program decide), for photos where the automatic estimate is wrong",
+    )
+    p.add_argument("--plan-out", default=None, metavar="PNG", help="also write the color plan as a PNG")
     p.add_argument(
         "--stat",
         choices=STATS,
@@ -220,6 +237,9 @@ def _cmd_stylize(args) -> int:
         stat=args.stat,
         palette_match=args.palette_match,
         progress=progress,
+        detail=args.detail,
+        subject=args.subject,
+        plan_out=args.plan_out,
         **options,
     )
     for o in outs:

@@ -24,8 +24,12 @@ from .errors import InputError, MeshError
 from .image import load_image, resize, working_size
 from .mesh import Mesh
 from .methods import get_method
+from .plan import DETAIL, Plan, color_plan, save_plan
+from .plan.islands import merge_islands
 
 DEFAULT_SIZE = 512
+DEFAULT_FACES = 512
+COLOR_MODES = (*MODES, "plan")  # plan: the color plan's palette color per face, for any method
 
 
 def stylize(
@@ -39,6 +43,9 @@ def stylize(
     stat: str | None = None,
     progress: bool = False,
     palette_match: bool = True,
+    detail: float = DETAIL,
+    subject=None,
+    plan_out=None,
     **options,
 ) -> Mesh:
     """Turn an image into a low-poly Mesh.
@@ -53,8 +60,10 @@ def stylize(
         Exact number of triangles in the result.
     palette : str, Palette or None
         Built-in name, hex list, palette file or ``auto:K``; None keeps the image's own colors.
-    colors : 'argmax' | 'softmax' | 'mean'
-        Exact palette colors, convex palette mixes, or unpaletted colors; default 'argmax' with a palette.
+    colors : 'argmax' | 'softmax' | 'mean' | 'plan'
+        Exact palette colors, convex palette mixes, unpaletted colors, or the color plan's palette color
+        per face (`lowpoly.plan`; any method); default 'argmax' with a palette. The `alps` method steers
+        its mesh towards the plan itself (unless ``plan=False``).
     seed : int
         Same seed, same output.
     size : int or None
@@ -66,6 +75,12 @@ def stylize(
         Map the image's lightness range onto the palette's before matching colors (`Palette.matched`), so
         a palette unrelated to the image's hues still shows its light and dark areas; False: plain nearest
         Oklab color.
+    detail : float in [0, 1]
+        The color plan's abstraction: few bold regions (0) to many small ones (1).
+    subject : (H, W) array in [0, 1], image path or None
+        The plan's subject mask (white = subject, black = background, gray = let the program decide).
+    plan_out : path or None
+        Also write the color plan as a PNG (at the working size).
     **options
         Method-specific parameters (see `lowpoly stylize --help`).
     """
@@ -86,25 +101,38 @@ def stylize(
         pal = pal.matched(work)
     if colors is None:
         colors = "argmax" if pal is not None else "mean"
-    if colors not in MODES:
-        raise InputError(f"unknown color mode {colors!r}: use one of {', '.join(MODES)}")
+    if colors not in COLOR_MODES:
+        raise InputError(f"unknown color mode {colors!r}: use one of {', '.join(COLOR_MODES)}")
     if colors != "mean" and pal is None:
         raise InputError(f"--colors {colors} needs a palette (--palette NAME|HEX,...|FILE|auto:K)")
     known = {o.dest for o in m.options}
     unknown = set(options) - known
     if unknown:
         raise InputError(f"method {method!r} has no option(s) {', '.join(sorted(unknown))}")
+    plan = None
+    wants_plan = colors == "plan" or ("plan" in known and options.get("plan", True) is not False)
+    if pal is not None and wants_plan:
+        plan = color_plan(work, pal, subject=subject, detail=detail, seed=seed, faces=faces or DEFAULT_FACES)
+        if "plan" in known:
+            options["plan"] = plan
+    if plan_out is not None:
+        if plan is None:
+            raise InputError("--plan-out needs a color plan: give a palette (and not --no-plan)")
+        save_plan(plan, plan_out)
     rng = np.random.default_rng(seed)
     mesh = m.run(
         work,
         faces,
         palette=pal,
-        colors=colors,
+        colors="argmax" if colors == "plan" else colors,
         rng=rng,
         progress=progress,
         stat=stat or m.default_stat,
         **options,
     )
+    if colors == "plan" and "plan" not in known:  # any method: each face takes the plan's color
+        idx = merge_islands(mesh, plan.face_index(mesh), keep=plan.on_features(mesh))
+        mesh = mesh.replace(colors=pal.colors[idx], palette=pal, palette_index=idx)
     if (wk, hk) != (w0, h0):
         mesh = mesh.scaled(w0, h0)
     mesh.validate()
@@ -117,7 +145,7 @@ def stylize(
         colors=colors,
         seed=seed,
         size=size,
-        options={k: v for k, v in options.items() if v is not None},
+        options={k: v for k, v in options.items() if v is not None and not isinstance(v, Plan)},
         version=__version__,
     )
     return mesh

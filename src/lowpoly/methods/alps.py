@@ -25,7 +25,7 @@ from ..color.palette import Palette, parse_palette
 from ..errors import InputError
 from ..image import load_image, resize
 from ..mesh import Mesh
-from ..plan import DETAIL, color_plan, save_plan
+from ..plan import DETAIL, Plan, color_plan
 from ..plan.islands import merge_islands
 from ..sampling import border_count, border_points
 from ..sampling.stipple import saliency_density, stipple
@@ -86,11 +86,10 @@ def alps(
     callback=None,
     both: bool = False,
     refine_steps: int = 100,
-    plan: bool = True,
+    plan=True,
     detail: float = DETAIL,
     sharpen: float = SHARPEN,
     subject=None,
-    plan_out=None,
 ) -> Mesh:
     """An ALPS low-poly mesh of exactly `faces` faces over `image` (float sRGB, H×W×3).
 
@@ -100,7 +99,10 @@ def alps(
     spin against other processes; None keeps torch's setting). With `both` the result is a dict of the
     'softmax' and 'argmax' meshes of the same run (Sec. 3.2). `refine_steps` more steps refine the argmax
     version's positions for exact palette colors (`lowpoly.optimize.refine`; 0 = the paper's plain argmax
-    of the field on the softmax geometry)."""
+    of the field on the softmax geometry). `plan` is the color plan the optimizer steers towards
+    (`lowpoly.plan`): True makes one from `detail` and `subject`, a `Plan` is used as given, False steers
+    towards the palette-mapped photo as the paper does. `sharpen` is the softmax temperature reached by the
+    end of the run (1 = the paper's softmax)."""
     import torch
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
@@ -142,7 +144,6 @@ def alps(
             detail=detail,
             sharpen=sharpen,
             subject=subject,
-            plan_out=plan_out,
         )
     finally:
         torch.set_num_threads(threads)
@@ -179,7 +180,6 @@ def _alps(
     detail,
     sharpen,
     subject,
-    plan_out,
 ):
     import torch
 
@@ -193,11 +193,9 @@ def _alps(
     pal = palette if palette is not None else parse_palette("auto:16", image, seed % 1000)
     # the guidance target: the color plan (subject, bold regions, palette colors chosen per part), or with
     # plan=False the input mapped softly onto the palette (Sec. 4.1.1); at the render resolution
-    the_plan = None
-    if use_plan:
+    the_plan = use_plan if isinstance(use_plan, Plan) else None
+    if use_plan is True:
         the_plan = color_plan(image, pal, subject=subject, detail=detail, seed=seed, faces=faces)
-        if plan_out is not None:
-            save_plan(the_plan, plan_out)
     if the_plan is not None and density is None:
         dens = the_plan.density()
     else:
@@ -329,23 +327,6 @@ def _alps(
         ),
         Option("--gamma", "gamma", float, 1.0, "density contrast (> 1 concentrates detail)"),
         Option("--fairness", "fairness", float, 0.02, "weight of the triangle-fairness term"),
-        Option(
-            "--detail",
-            "detail",
-            float,
-            DETAIL,
-            "abstraction: 0 = few bold regions, 1 = many small ones (the color plan's detail)",
-        ),
-        Option(
-            "--subject",
-            "subject",
-            str,
-            None,
-            "grayscale mask of the subject: white = subject, black = background, gray = decide",
-            metavar="MASK",
-        ),
-        Option("--sharpen", "sharpen", float, SHARPEN, "final softmax temperature (1 = the paper's softmax)"),
-        Option("--plan-out", "plan_out", str, None, "also write the color plan as a PNG", metavar="PNG"),
         Option(
             "--no-plan",
             "plan",
