@@ -41,7 +41,10 @@ def main() -> None:
     a = ap.parse_args()
     imgs = gallery_images()
     rows, caps = [], []
+    subset = None if a.images is None else set(a.images.split(","))
     for name, pal in judging_pairs()[a.which :: 2]:
+        if subset is not None and name not in subset:
+            continue
         photo = load_image(imgs[name])
         plan = color_plan(photo, parse_palette(pal), seed=0)
         if a.ours:

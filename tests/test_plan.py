@@ -209,3 +209,34 @@ def test_plan_out_without_a_palette_is_refused(tmp_path):
     with pytest.raises(InputError, match="plan"):
         stylize(img, method="delaunay", faces=40, plan_out=str(tmp_path / "p.png"))
     assert not (tmp_path / "p.png").exists()
+
+
+def test_cli_plan_flags(capsys, tmp_path):
+    from PIL import Image
+
+    from lowpoly.cli import main
+
+    img, disc = disc_on_ground(size=64)
+    src = tmp_path / "in.png"
+    Image.fromarray((img * 255).astype(np.uint8)).save(src)
+    mask = tmp_path / "mask.png"
+    Image.fromarray(np.where(disc, 255, 0).astype(np.uint8)).save(mask)
+    out, plan = tmp_path / "out.svg", tmp_path / "plan.png"
+    argv = ["stylize", src, "-o", out, "--method", "thinning", "--colors", "plan", "--faces", "60"]
+    rc = main([str(a) for a in [*argv, "--palette", "borkfest", "--subject", mask, "--plan-out", plan, "-q"]])
+    assert rc == 0 and out.exists() and plan.exists()
+    got = np.asarray(Image.open(plan).convert("RGB")) / 255.0
+    pal = parse_palette("borkfest").colors
+    assert (
+        np.abs(got.reshape(-1, 1, 3) - pal[None]).max(axis=2).min(axis=1).max() < 0.01
+    )  # palette colors only
+    for bad in ("--detail", "--subject"):
+        value = "2" if bad == "--detail" else str(tmp_path / "missing.png")
+        o = tmp_path / "bad.svg"
+        try:
+            rc = main([str(a) for a in [*argv[:3], o, *argv[4:], "--palette", "borkfest", bad, value, "-q"]])
+        except SystemExit as e:
+            rc = e.code
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and "Traceback" not in err[0], err
+        assert not o.exists()

@@ -115,9 +115,11 @@ def stylize(
         plan = color_plan(work, pal, subject=subject, detail=detail, seed=seed, faces=faces or DEFAULT_FACES)
         if "plan" in known:
             options["plan"] = plan
+    if plan is None and (plan_out is not None or subject is not None):
+        raise InputError(
+            "--plan-out and --subject need a color plan: give a palette, and --method alps or --colors plan"
+        )
     if plan_out is not None:
-        if plan is None:
-            raise InputError("--plan-out needs a color plan: give a palette (and not --no-plan)")
         save_plan(plan, plan_out)
     rng = np.random.default_rng(seed)
     mesh = m.run(
