@@ -8,6 +8,7 @@ import signal
 import sys
 from contextlib import contextmanager
 
+from ..errors import InputError
 from .jobs import CORE, split_palettes
 
 EPILOG = """\
@@ -125,6 +126,8 @@ def run_command(args) -> int:
 
     from . import Interrupted, run_batch
 
+    if args.plan_out is not None:
+        raise InputError("--plan-out writes one file: use it with lowpoly stylize, not batch")
     sweeps = {k: getattr(args, k) for k in CORE}
     for dest in args.owners:
         value = getattr(args, dest, None)

@@ -29,12 +29,13 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..plan import DETAIL
 
 # what a folder is searched for; a file named directly or matched by a glob is taken whatever its name
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".webp", ".bmp", ".gif")
 FORMATS = ("svg", "png", "json")
 # the stylize parameters every job has, in output-name order after palette, faces and method
-CORE = ("method", "faces", "palette", "colors", "stat", "seed", "size", "palette_match")
+CORE = ("method", "faces", "palette", "colors", "stat", "seed", "size", "palette_match", "detail", "subject")
 DEFAULTS = {
     "method": "delaunay",
     "faces": None,
@@ -44,6 +45,8 @@ DEFAULTS = {
     "seed": 0,
     "size": 512,
     "palette_match": True,
+    "detail": DETAIL,
+    "subject": None,
 }
 DEFAULT_FACES = 512
 _NAMED_BARE = ("palette", "faces", "method")
