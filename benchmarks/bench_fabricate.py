@@ -27,7 +27,7 @@ def run(quick: bool = False) -> str:
     cover = [0, 0]  # fill paths, lower bound (summed over images)
     tapestry = []
     for name, src in images:
-        mesh = lowpoly.stylize(src, faces=FACES, palette="auto:6")
+        mesh = lowpoly.stylize(src, method="delaunay", faces=FACES, palette="auto:6")
         reps = {}
         with tempfile.TemporaryDirectory() as tmp:
             for kind, w in SIZES.items():

@@ -80,7 +80,7 @@ def run(quick: bool = False) -> str:
     import lowpoly
     from lowpoly.export import svg
 
-    mesh = lowpoly.stylize("example:astronaut", faces=512, palette="borkfest", seed=0)
+    mesh = lowpoly.stylize("example:astronaut", method="delaunay", faces=512, palette="borkfest", seed=0)
     t_on = timed(svg.to_svg, mesh, repeat=3 if quick else 7)[0]
     t_off = timed(svg.to_svg, mesh, seams=False, repeat=3 if quick else 7)[0]
     return "\n\n".join(

@@ -83,7 +83,7 @@ def main() -> None:
     from benchmarks.common import gallery_images
 
     src = gallery_images().get("panda", "example:chelsea")
-    mesh = lowpoly.stylize(src, faces=args.faces, palette=PANDA_PALETTE if "panda" in src else "auto:5")
+    mesh = lowpoly.stylize(src, method="delaunay", faces=args.faces, palette=PANDA_PALETTE if "panda" in src else "auto:5")
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
         reports = {

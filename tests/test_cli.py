@@ -114,7 +114,7 @@ def test_stylize_writes_all_formats_and_is_reproducible(capsys, tmp_path, img):
     outs = [tmp_path / n for n in ("a.svg", "a.png", "a.json")]
     rc, err = _run(
         capsys,
-        ["stylize", img, "--faces", "64", "--palette", "slowly", "--seed", "4", "-q"]
+        ["stylize", img, "--method", "delaunay", "--faces", "64", "--palette", "slowly", "--seed", "4", "-q"]
         + sum((["-o", o] for o in outs), []),
     )
     assert rc == 0, err
@@ -125,6 +125,8 @@ def test_stylize_writes_all_formats_and_is_reproducible(capsys, tmp_path, img):
         [
             "stylize",
             img,
+            "--method",
+            "delaunay",
             "--faces",
             "64",
             "--palette",
@@ -142,6 +144,8 @@ def test_stylize_writes_all_formats_and_is_reproducible(capsys, tmp_path, img):
         [
             "stylize",
             img,
+            "--method",
+            "delaunay",
             "--faces",
             "64",
             "--palette",
@@ -158,7 +162,7 @@ def test_stylize_writes_all_formats_and_is_reproducible(capsys, tmp_path, img):
 
 def test_info_and_palettes(capsys, tmp_path, img):
     out = tmp_path / "m.json"
-    assert _run(capsys, ["stylize", img, "--faces", "30", "--palette", "imperial", "-q", "-o", out])[0] == 0
+    assert _run(capsys, ["stylize", img, "--method", "delaunay", "--faces", "30", "--palette", "imperial", "-q", "-o", out])[0] == 0
     assert main(["info", str(out)]) == 0
     text = capsys.readouterr().out
     assert "faces         30" in text and "valid         yes" in text and "fairness" in text
@@ -186,7 +190,7 @@ def test_method_option_of_another_method(capsys, tmp_path, img):
     _bad(
         capsys,
         tmp_path,
-        ["stylize", img, o.flag, str(o.default if o.default is not None else 1)],
+        ["stylize", img, "--method", "delaunay", o.flag, str(o.default if o.default is not None else 1)],
         "is an option of",
     )
 

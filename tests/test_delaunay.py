@@ -42,8 +42,8 @@ def test_exact_counts_on_a_photo(photo):
 def test_seed_reproducible_and_saliency_puts_points_on_detail():
     img = np.zeros((64, 64, 3), np.float32)
     img[:, 32:] = np.random.default_rng(0).random((64, 32, 3))  # left flat, right detailed
-    a = stylize(img, faces=300, seed=3, size=None)
-    b = stylize(img, faces=300, seed=3, size=None)
+    a = stylize(img, method="delaunay", faces=300, seed=3, size=None)
+    b = stylize(img, method="delaunay", faces=300, seed=3, size=None)
     assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.colors, b.colors)
     inner = a.vertices[
         (a.vertices[:, 0] > 0) & (a.vertices[:, 0] < 64) & (a.vertices[:, 1] > 0) & (a.vertices[:, 1] < 64)
@@ -53,6 +53,6 @@ def test_seed_reproducible_and_saliency_puts_points_on_detail():
 
 def test_large_image_works_at_bounded_size_and_returns_full_size():
     img = np.random.default_rng(1).random((900, 1500, 3)).astype(np.float32)
-    m = stylize(img, faces=400, size=256)
+    m = stylize(img, method="delaunay", faces=400, size=256)
     assert (m.width, m.height) == (1500, 900) and m.n_faces == 400
     m.validate()

@@ -13,7 +13,7 @@ from lowpoly.render import render
 
 @pytest.fixture(scope="module")
 def art():
-    return stylize("example:chelsea", faces=150, palette="mushroom", seed=2, size=120)
+    return stylize("example:chelsea", method="delaunay", faces=150, palette="mushroom", seed=2, size=120)
 
 
 def test_json_round_trip_is_exact(art, tmp_path):

@@ -192,6 +192,8 @@ def test_stylize_fabricate_flag(tmp_path, capsys):
     argv = [
         "stylize",
         "example:astronaut",
+        "--method",
+        "delaunay",
         "--faces",
         "60",
         "--size",
@@ -217,6 +219,8 @@ def test_stylize_fabricate_flag(tmp_path, capsys):
         argv = [
             "stylize",
             "example:astronaut",
+            "--method",
+            "delaunay",
             "--faces",
             "60",
             "--size",

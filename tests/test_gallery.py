@@ -43,6 +43,8 @@ def test_every_gallery_image_and_palette_gives_512_palette_triangles(image, tmp_
                     str(img),
                     "-o",
                     str(out),
+                    "--method",
+                    "delaunay",
                     "--faces",
                     "512",
                     "--palette",

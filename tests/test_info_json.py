@@ -19,7 +19,7 @@ DOCS = Path(__file__).resolve().parents[1] / "docs" / "formats.md"
 
 @pytest.fixture(scope="module")
 def art():
-    return stylize("example:coffee", faces=80, palette="slowly", seed=1, size=64)
+    return stylize("example:coffee", method="delaunay", faces=80, palette="slowly", seed=1, size=64)
 
 
 def _validate(doc, name):

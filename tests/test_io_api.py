@@ -19,7 +19,7 @@ import lowpoly
 from lowpoly import export, stylize
 from lowpoly.errors import InputError
 
-KW = dict(faces=60, palette="slowly", seed=4, size=64)
+KW = dict(method="delaunay", faces=60, palette="slowly", seed=4, size=64)
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +96,8 @@ def _cli(args, stdin=None):
 
 
 def test_stdin_to_stdout_round_trip(photo, art):
-    argv = ["stylize", "-", "-o", "-", "--format", "json", "-q", "--faces", "60", "--palette", "slowly"]
+    argv = ["stylize", "-", "-o", "-", "--format", "json", "-q", "--method", "delaunay", "--faces", "60"]
+    argv += ["--palette", "slowly"]
     r = _cli([*argv, "--seed", "4", "--size", "64"], stdin=photo.read_bytes())
     assert r.returncode == 0, r.stderr
     assert r.stderr == b""  # -q: stdout holds the mesh and nothing else

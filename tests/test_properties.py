@@ -44,7 +44,7 @@ def test_any_input_gives_a_valid_exact_mesh(img, data, palette, colors, seed):
     faces = data.draw(st.integers(2, min(max_faces(w, h), 600)), label="faces")
     if palette is None:
         colors = "mean"
-    m = stylize(img, faces=faces, palette=palette, colors=colors, seed=seed, size=None)
+    m = stylize(img, method="delaunay", faces=faces, palette=palette, colors=colors, seed=seed, size=None)
     m.validate()
     assert m.n_faces == faces
     if colors == "argmax":
@@ -57,7 +57,7 @@ def test_any_input_gives_a_valid_exact_mesh(img, data, palette, colors, seed):
 def test_round_trips(tmp_path_factory, img, faces, palette, seed):
     h, w = img.shape[:2]
     faces = min(faces, max_faces(w, h))
-    m = stylize(img, faces=faces, palette=palette, seed=seed, size=None)
+    m = stylize(img, method="delaunay", faces=faces, palette=palette, seed=seed, size=None)
     d = tmp_path_factory.mktemp("rt")
     j = export.load(export.save(m, d / "m.json"))
     assert np.array_equal(j.vertices, m.vertices) and np.array_equal(j.faces, m.faces)
@@ -72,7 +72,7 @@ def test_round_trips(tmp_path_factory, img, faces, palette, seed):
 
 def test_max_faces_is_reachable():
     img = np.random.default_rng(0).random((3, 4, 3)).astype(np.float32)
-    m = stylize(img, faces=max_faces(4, 3), size=None)
+    m = stylize(img, method="delaunay", faces=max_faces(4, 3), size=None)
     assert m.n_faces == 24 and m.is_valid()
 
 
@@ -82,6 +82,6 @@ def test_extreme_aspect_ratios(shape, data, seed):
     h, w = shape
     img = np.random.default_rng(seed).random((h, w, 3)).astype(np.float32)
     faces = data.draw(st.integers(2, max_faces(w, h)), label="faces")
-    m = stylize(img, faces=faces, palette="slowly", seed=seed, size=None)
+    m = stylize(img, method="delaunay", faces=faces, palette="slowly", seed=seed, size=None)
     m.validate()
     assert m.n_faces == faces and (m.width, m.height) == (w, h)

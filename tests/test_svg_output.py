@@ -16,7 +16,7 @@ from . import svg_render as R
 
 @pytest.fixture(scope="module")
 def art():
-    return stylize("example:chelsea", faces=300, palette="mushroom", seed=2, size=160)
+    return stylize("example:chelsea", method="delaunay", faces=300, palette="mushroom", seed=2, size=160)
 
 
 def _need(renderer):
@@ -127,7 +127,7 @@ def test_cli_svg_print_size(tmp_path, capsys):
     from lowpoly.cli import main
 
     out = tmp_path / "a.svg"
-    argv = ["stylize", "example:camera", "--faces", "40", "--size", "48", "-q", "-o", str(out)]
+    argv = ["stylize", "example:camera", "--method", "delaunay", "--faces", "40", "--size", "48", "-q", "-o", str(out)]
     assert main([*argv, "--svg-width-mm", "150"]) == 0
     root = ET.fromstring(out.read_text())
     assert (

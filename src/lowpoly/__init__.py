@@ -1,7 +1,7 @@
 """lowpoly: images to valid, palette-constrained low-poly vector art.
 
 >>> import lowpoly
->>> mesh = lowpoly.stylize("example:astronaut", faces=128, palette="slowly", size=96)
+>>> mesh = lowpoly.stylize("example:astronaut", method="delaunay", faces=128, palette="slowly", size=96)
 >>> mesh.n_faces
 128
 """

@@ -145,8 +145,9 @@ def _stylize_flags(p) -> None:
 
     p.add_argument(
         "--method",
-        default="delaunay",
-        help="; ".join(f"{m.name}: {m.summary}" for m in METHODS.values()) + " (default: delaunay)",
+        default="alps",
+        help="; ".join(f"{m.name}: {m.summary}" for m in METHODS.values())
+        + " (default: alps, the best art; delaunay is the fast baseline)",
     )
     p.add_argument(
         "--faces", type=_positive_int, default=None, metavar="F", help="exact triangle count (default 512)"

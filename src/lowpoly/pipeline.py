@@ -7,7 +7,7 @@ asked for. A failed check raises `MeshError` (a bug, never a warning).
 Examples
 --------
 >>> from lowpoly import stylize
->>> m = stylize("example:astronaut", faces=200, palette="borkfest", seed=1, size=128)
+>>> m = stylize("example:astronaut", method="delaunay", faces=200, palette="borkfest", seed=1, size=128)
 >>> m.n_faces, m.width, set(m.palette_index.tolist()) <= set(range(len(m.palette)))
 (200, 512.0, True)
 """
@@ -34,7 +34,7 @@ COLOR_MODES = (*MODES, "plan")  # plan: the color plan's palette color per face,
 
 def stylize(
     image,
-    method: str = "delaunay",
+    method: str = "alps",
     faces: int | None = 512,
     palette=None,
     colors: str | None = None,
@@ -55,7 +55,8 @@ def stylize(
     image : str, Path, (H, W, 3) array, PIL image, bytes or binary file object
         A file Pillow reads, ``example:NAME`` (bundled photos), an sRGB array, or an image in memory.
     method : str
-        A registered method (`lowpoly.methods.METHODS`).
+        A registered method (`lowpoly.methods.METHODS`); default ``alps``, our best art (``delaunay`` is
+        the fast baseline).
     faces : int
         Exact number of triangles in the result.
     palette : str, Palette or None

@@ -12,7 +12,7 @@ Examples
 >>> [j.key for j in plan]
 ['astronaut_borkfest_64', 'astronaut_borkfest_128', 'astronaut_slowly_64', 'astronaut_slowly_128']
 >>> plan[0].params["method"], plan[0].outputs()
-('delaunay', ['astronaut_borkfest_64.svg', 'astronaut_borkfest_64.png'])
+('alps', ['astronaut_borkfest_64.svg', 'astronaut_borkfest_64.png'])
 >>> split_palettes("borkfest,#202215,#ca5a2e,slowly")
 ['borkfest', '#202215,#ca5a2e', 'slowly']
 """
@@ -37,7 +37,7 @@ FORMATS = ("svg", "png", "json")
 # the stylize parameters every job has, in output-name order after palette, faces and method
 CORE = ("method", "faces", "palette", "colors", "stat", "seed", "size", "palette_match", "detail", "subject")
 DEFAULTS = {
-    "method": "delaunay",
+    "method": "alps",
     "faces": None,
     "palette": None,
     "colors": None,

@@ -10,7 +10,7 @@ Examples
 --------
 >>> import lowpoly, tempfile, os
 >>> from lowpoly.fabricate import fabricate
->>> mesh = lowpoly.stylize("example:astronaut", faces=64, palette="slowly", size=64)
+>>> mesh = lowpoly.stylize("example:astronaut", method="delaunay", faces=64, palette="slowly", size=64)
 >>> out = os.path.join(tempfile.mkdtemp(), "mosaic")
 >>> report = fabricate(mesh, "mosaic", width_mm=200, out_dir=out)
 >>> report["kind"], "mosaic-cut.svg" in os.listdir(out)

@@ -17,7 +17,7 @@ Files: ``crochet-chart.svg`` and ``crochet.pdf`` (chart, then the face table), `
 Examples
 --------
 >>> import lowpoly
->>> mesh = lowpoly.stylize("example:astronaut", faces=64, palette="slowly", size=64)
+>>> mesh = lowpoly.stylize("example:astronaut", method="delaunay", faces=64, palette="slowly", size=64)
 >>> p = plan(mesh, width_mm=500)
 >>> len(p.order) == mesh.n_faces, p.tapestry_changes > 0
 (True, True)

@@ -27,7 +27,7 @@ with ``inkstitch:stroke_method``), and ``embroidery-preview.png``.
 Examples
 --------
 >>> import lowpoly
->>> mesh = lowpoly.stylize("example:astronaut", faces=64, palette="slowly", size=64)
+>>> mesh = lowpoly.stylize("example:astronaut", method="delaunay", faces=64, palette="slowly", size=64)
 >>> p = plan(mesh, width_mm=90)
 >>> p.color_changes == len(p.colors) - 1, p.threads[-1] == p.outline_color
 (True, True)

@@ -20,7 +20,7 @@ SVGs are in millimetres with hairline strokes (0.0254 mm = 0.001 in, the usual l
 Examples
 --------
 >>> import lowpoly
->>> mesh = lowpoly.stylize("example:astronaut", faces=64, palette="slowly", size=64)
+>>> mesh = lowpoly.stylize("example:astronaut", method="delaunay", faces=64, palette="slowly", size=64)
 >>> p = plan(mesh, width_mm=200)
 >>> bool(abs(sum(x.area for x in p.pieces) - 200 * p.height_mm) < 1e-6)
 True

@@ -19,7 +19,7 @@ Files
 Examples
 --------
 >>> import lowpoly
->>> mesh = lowpoly.stylize("example:astronaut", faces=64, palette="slowly", size=64)
+>>> mesh = lowpoly.stylize("example:astronaut", method="delaunay", faces=64, palette="slowly", size=64)
 >>> p = plan(mesh, width_mm=400)
 >>> p.seam_mm, len(p.patches) == len(p.cut_pieces)
 (6.35, True)

@@ -15,7 +15,7 @@ in mm), and ``stencils.svg``, every sheet side by side for a look.
 Examples
 --------
 >>> import lowpoly
->>> mesh = lowpoly.stylize("example:astronaut", faces=64, palette="slowly", size=64)
+>>> mesh = lowpoly.stylize("example:astronaut", method="delaunay", faces=64, palette="slowly", size=64)
 >>> sheets = plan(mesh, width_mm=200, bridge_mm=2.0)
 >>> all(s.connected for s in sheets), min(s.min_bridge_mm for s in sheets) >= 2.0 - 1e-9
 (True, True)
