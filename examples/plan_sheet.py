@@ -38,6 +38,7 @@ def main() -> None:
     ap.add_argument(
         "--which", type=int, default=0, choices=(0, 1), help="first or second palette of each photo"
     )
+    ap.add_argument("--images", default=None, help="comma-separated subset of the gallery photos")
     a = ap.parse_args()
     imgs = gallery_images()
     rows, caps = [], []
