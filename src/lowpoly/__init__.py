@@ -8,25 +8,35 @@
 
 __version__ = "0.1.0"
 
-from .color.palette import Palette, builtin_palettes, parse_palette  # noqa: E402
-from .errors import InputError, MeshError  # noqa: E402
-from .export import load, save  # noqa: E402
-from .image import load_image  # noqa: E402
-from .mesh import Mesh  # noqa: E402
-from .pipeline import stylize  # noqa: E402
-from .render import face_ids, render  # noqa: E402
+# The public names load on first use (PEP 562), so `import lowpoly` and `lowpoly --version` stay fast and
+# each command imports only what it needs (torch only inside the methods that optimize).
+_PUBLIC = {
+    "Palette": "color.palette",
+    "builtin_palettes": "color.palette",
+    "parse_palette": "color.palette",
+    "InputError": "errors",
+    "MeshError": "errors",
+    "load": "export",
+    "save": "export",
+    "load_image": "image",
+    "Mesh": "mesh",
+    "stylize": "pipeline",
+    "face_ids": "render",
+    "render": "render",
+}
 
-__all__ = [
-    "Mesh",
-    "Palette",
-    "InputError",
-    "MeshError",
-    "builtin_palettes",
-    "parse_palette",
-    "load_image",
-    "stylize",
-    "render",
-    "face_ids",
-    "save",
-    "load",
-]
+__all__ = list(_PUBLIC)
+
+
+def __getattr__(name):
+    if name not in _PUBLIC:
+        raise AttributeError(f"module 'lowpoly' has no attribute {name!r}")
+    from importlib import import_module
+
+    value = getattr(import_module(f".{_PUBLIC[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted([*globals(), *__all__])

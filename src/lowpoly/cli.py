@@ -202,6 +202,10 @@ def _cmd_stylize(args) -> int:
     for o in outs:
         export.check_writable(o)
         export.format_of(o)
+    if args.png_width is not None:
+        from .export.png import check_size
+
+        check_size(width=args.png_width)
     method = get_method(args.method)
     options = _chosen_options(args, method, get_method, "--method")
     fab_dir = _fabricate_target(args)
@@ -222,8 +226,7 @@ def _cmd_stylize(args) -> int:
         progress=progress,
         **options,
     )
-    for o in outs:
-        export.save(mesh, o, seams=args.seams, width=args.png_width)
+    export.save_all(mesh, outs, seams=args.seams, width=args.png_width)
     if fab_dir is not None:
         from .fabricate import fabricate
 
@@ -525,6 +528,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv == ["--version"]:  # answered before the parser imports every method's module
+        from . import __version__
+
+        print(f"lowpoly {__version__}")
+        return 0
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageOps, UnidentifiedImageError
 
-from ._check import check_image
+from ._check import check_image, check_pixels
 from .errors import InputError
 
 EXAMPLES = ("astronaut", "chelsea", "coffee", "rocket", "camera")
@@ -50,8 +50,19 @@ def _to_rgb_array(im: Image.Image) -> np.ndarray:
         alpha = rgba[:, :, 3:4]
         a = rgba[:, :, :3] * alpha + (1.0 - alpha)  # over white, as a viewer shows it
     else:
-        a = np.asarray(im.convert("RGB"), dtype=np.float32) / 255.0
+        a = np.asarray(im.convert("RGB"), dtype=np.float32)
+        a /= 255.0  # in place: a 12 MP photo is 144 MB a copy
     return a
+
+
+def _header_size(path: Path) -> tuple[int, int]:
+    """An image's size from its header alone, without Pillow's decompression-bomb limit."""
+    limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
+    try:
+        with Image.open(path) as im:
+            return im.size
+    finally:
+        Image.MAX_IMAGE_PIXELS = limit
 
 
 def load_image(source) -> np.ndarray:
@@ -68,13 +79,17 @@ def load_image(source) -> np.ndarray:
         raise InputError(f"input {s!r} is a folder, not an image file")
     try:
         with Image.open(path) as im:
+            check_pixels(*im.size, f"image {s!r}")
             im.load()
             arr = _to_rgb_array(im)
+    except Image.DecompressionBombError:
+        check_pixels(*_header_size(path), f"image {s!r}")
+        raise InputError(f"image {s!r} is too large for Pillow to decode safely; shrink it first") from None
     except UnidentifiedImageError:
         raise InputError(f"{s!r} is not an image Pillow can read (JPEG, PNG, TIFF, WebP, ...)") from None
     except (OSError, SyntaxError, ValueError) as e:
         raise InputError(f"cannot read image {s!r}: it is truncated or corrupt ({e})") from None
-    return check_image(arr, f"image {s!r}")
+    return check_image(arr, f"image {s!r}", copy=False)
 
 
 def working_size(width: int, height: int, size: int | None) -> tuple[int, int]:

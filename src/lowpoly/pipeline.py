@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import __version__
-from ._check import check_faces, check_seed
+from ._check import check_faces, check_options, check_seed
 from .color.faces import MODES
 from .color.palette import parse_palette
 from .errors import InputError, MeshError
@@ -94,6 +94,7 @@ def stylize(
     unknown = set(options) - known
     if unknown:
         raise InputError(f"method {method!r} has no option(s) {', '.join(sorted(unknown))}")
+    options = check_options(m, options)
     rng = np.random.default_rng(seed)
     mesh = m.run(
         work,

@@ -44,11 +44,19 @@ def face_colors(
         raise InputError(f"unknown color statistic {stat!r}: use one of {', '.join(STATS)}")
     h, w = image.shape[:2]
     ids = face_ids(mesh, w, h).ravel()
-    pix = image.reshape(-1, 3).astype(np.float64)
     keep = ids >= 0
-    ids, pix = ids[keep], pix[keep]
     F = mesh.n_faces
-    if stat == "band" and len(ids):
+    if stat == "mean":  # per channel, without a float64 copy of the whole image (144 MB a 12 MP photo)
+        ids = ids if keep.all() else ids[keep]
+        counts = np.bincount(ids, minlength=F).astype(np.float64)
+        sums = np.empty((F, 3))
+        for k in range(3):
+            channel = image[:, :, k].ravel()
+            sums[:, k] = np.bincount(ids, weights=channel if keep.all() else channel[keep], minlength=F)
+        return _means(mesh, image, sums, counts)
+    pix = image.reshape(-1, 3).astype(np.float64)
+    ids, pix = ids[keep], pix[keep]
+    if len(ids):
         L = srgb_to_oklab(pix)[:, 0]
         # one float key orders by face, then lightness (L in [0, 1]): several times faster than lexsort
         order = np.argsort(ids + 0.5 * np.clip(L, 0.0, 1.0))
@@ -63,6 +71,12 @@ def face_colors(
         ids, pix = ids[sel], pix[sel]
     counts = np.bincount(ids, minlength=F).astype(np.float64)
     sums = np.stack([np.bincount(ids, weights=pix[:, k], minlength=F) for k in range(3)], axis=1)
+    return _means(mesh, image, sums, counts)
+
+
+def _means(mesh, image, sums, counts) -> np.ndarray:
+    """Per-face means from sums and counts; faces that cover no pixel centre take the pixel under their
+    centroid."""
     out = sums / np.maximum(counts, 1)[:, None]
     empty = np.flatnonzero(counts == 0)
     if len(empty):

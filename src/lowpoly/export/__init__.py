@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 from ..errors import InputError
@@ -73,6 +73,20 @@ def save(mesh, path, **options) -> Path:
     with atomic_path(path) as tmp:
         module.save(mesh, tmp, **options)
     return Path(path)
+
+
+def save_all(mesh, paths, **options) -> list[Path]:
+    """Write `mesh` to every path in `paths` (formats by extension), all or nothing: each is written to a
+    temporary file beside it, and they are renamed into place only once every one of them is written, so a
+    failure in any leaves none of the set behind."""
+    for p in paths:
+        format_of(p)
+        check_writable(p)
+    with ExitStack() as stack:
+        temps = [(FORMATS[format_of(p)], stack.enter_context(atomic_path(p))) for p in paths]
+        for module, tmp in temps:
+            module.save(mesh, tmp, **options)
+    return [Path(p) for p in paths]
 
 
 def load(path):

@@ -55,18 +55,39 @@ def from_dict(d: dict) -> Mesh:
             raise KeyError("format")
         pal = d.get("palette")
         palette = None if pal is None else Palette(pal["colors"], pal.get("name", "custom"))
+        vertices = np.array(d["vertices"], dtype=np.float64).reshape(-1, 2)
+        faces = np.array(d["faces"], dtype=np.int64).reshape(-1, 3)
+        index = None if d.get("palette_index") is None else np.array(d["palette_index"], np.int64)
+        _check_arrays(vertices, faces, d["width"], d["height"], index, palette)
         return Mesh(
-            np.array(d["vertices"], dtype=np.float64).reshape(-1, 2),
-            np.array(d["faces"], dtype=np.int64).reshape(-1, 3),
+            vertices,
+            faces,
             d["width"],
             d["height"],
             colors=np.array(d["colors"], dtype=np.float64).reshape(-1, 3),
             palette=palette,
-            palette_index=None if d.get("palette_index") is None else np.array(d["palette_index"], np.int64),
+            palette_index=index,
             meta=d.get("parameters") or {},
         )
     except (KeyError, TypeError, ValueError) as e:
+        if isinstance(e, InputError):
+            raise
         raise InputError(f"not a lowpoly mesh JSON file (missing or bad field {e})") from None
+
+
+def _check_arrays(vertices, faces, width, height, index, palette) -> None:
+    """What a Mesh needs before any of its properties can be computed (geometry problems such as overlaps
+    are left to `Mesh.problems`, which `lowpoly info` reports)."""
+    if not len(faces):
+        raise InputError("the mesh JSON has no faces")
+    if not np.isfinite(vertices).all():
+        raise InputError("the mesh JSON has NaN or infinite vertex coordinates")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise InputError(f"the mesh JSON has face indices outside 0..{len(vertices) - 1} (its vertices)")
+    if not (float(width) > 0 and float(height) > 0 and np.isfinite([float(width), float(height)]).all()):
+        raise InputError(f"the mesh JSON's size must be positive, got {width!r} x {height!r}")
+    if index is not None and (palette is None or index.min() < 0 or index.max() >= len(palette)):
+        raise InputError("the mesh JSON's palette_index does not index its palette")
 
 
 def save(mesh: Mesh, path, **_) -> None:

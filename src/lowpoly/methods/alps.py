@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._check import check_device
 from ..color.palette import Palette, parse_palette
 from ..errors import InputError
 from ..image import load_image, resize
@@ -40,6 +41,13 @@ def initial_mesh(
     bp = border_points(width, height, h)
     pts = np.concatenate([bp, stipple(density, n_in, rng, fixed=bp, iterations=iterations)])
     return Mesh(pts, delaunay(pts), width, height)
+
+
+def _start_faces(faces: int, ratio: float, area: float) -> int:
+    """Faces of the initial mesh, which the simplifier brings down to `faces`: `ratio` times more, but no more
+    than one per pixel (its stippled points go to distinct pixels, and smaller faces than that would fall
+    under the area floor)."""
+    return max(faces, min(int(ratio * faces), int(area)))
 
 
 def _density_map(spec, image: np.ndarray, gamma: float) -> np.ndarray:
@@ -92,6 +100,7 @@ def alps(
     'softmax' and 'argmax' meshes of the same run (Sec. 3.2). `refine_steps` more steps refine the argmax
     version's positions for exact palette colors (`lowpoly.optimize.refine`; 0 = the paper's plain argmax
     of the field on the softmax geometry)."""
+    check_device(device)
     import torch
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
@@ -191,7 +200,7 @@ def _alps(
             from ..simplify import simplify as simplifier
         except ImportError:  # no simplifier stage: start at F faces and keep the topology
             simplifier = None
-    coarse = simplifier is not None
+    coarse = simplifier is not None and steps > 0  # simplification happens during the steps
     if symmetry:
         if faces % 2:
             raise InputError(
@@ -200,20 +209,26 @@ def _alps(
         half_w = wid / 2.0
         dsym = 0.5 * (dens + dens[:, ::-1])[:, : max(2, wid // 2)]
         target_faces = faces // 2
-        start = int(ratio * target_faces) if coarse else target_faces
+        start = _start_faces(target_faces, ratio, half_w * hgt) if coarse else target_faces
         mesh = initial_mesh(half_w, hgt, start, dsym, rng)
         dens_opt = dsym
     elif grid:
         mesh, target_faces, dens_opt = grid_mesh(wid, hgt, faces), faces, dens
     elif circle:
-        mesh, locked = circle_mesh(wid, hgt, faces, rng)
+        mesh, locked = circle_mesh(  # a ring at least 2 px inside the canvas: no sliver against its border
+            wid, hgt, faces, rng, radius=float(np.clip(1.0 - 4.0 / min(wid, hgt), 0.5, 0.99))
+        )
         target_faces, dens_opt = faces, dens
     else:
         target_faces = faces
-        start = int(ratio * faces) if coarse else faces
+        start = _start_faces(faces, ratio, wid * hgt) if coarse else faces
         mesh = initial_mesh(wid, hgt, start, dens, rng)
         dens_opt = dens
     min_area = max(0.5, 1.0 * (max(wid, hgt) / 512.0) ** 2)  # ≥ 1 px² at 512 px, never under 0.5 px²
+    # the line search never shrinks a face below min(min_area, its area before the step), and collapses and
+    # flips make none under min_area: on a tiny image whose first mesh already has smaller faces, the floor
+    # the result can promise is that mesh's smallest face
+    min_area = min(min_area, float(mesh.areas.min()))
     res = optimize(
         mesh,
         guide,

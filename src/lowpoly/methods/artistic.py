@@ -42,7 +42,7 @@ from scipy.spatial import cKDTree
 from ..color.band import band_colors
 from ..color.faces import apply_palette, face_colors
 from ..color.space import lab_to_srgb, srgb_to_lab
-from ..errors import InputError, MeshError
+from ..errors import InputError
 from ..image import resize
 from ..mesh import Mesh
 from ..sampling import border_count, border_points, image_signature
@@ -151,14 +151,39 @@ def _separate(p, kind, distance, gap, rng, allowed, width, height, rounds=30) ->
         inner = np.flatnonzero(bad & (kind == FREE))
         if len(inner):
             p[inner] = _draw(allowed, len(inner), rng)  # uniform: a weighted draw can hit the same spot again
-        for side in (LEFT, TOP, RIGHT, BOTTOM):
-            sel = np.flatnonzero(bad & (kind == side))
-            if len(sel):
-                length = height if side in (LEFT, RIGHT) else width
-                t = rng.uniform(gap, length - gap, len(sel))
-                p[sel, 1 if side in (LEFT, RIGHT) else 0] = t
-    # cannot happen at the densities `artistic_mesh` accepts (≤ 1 point per 4 px, gap ≤ 0.3 × spacing)
-    raise MeshError([f"{int(bad.sum())} sample points could not be separated by {gap:.3g} px"])
+        for i in np.flatnonzero(bad & (kind >= LEFT)):
+            side = _border_slot(p, i, gap, rng, width, height)
+            if side is not None:
+                kind[i] = side
+    # every free stretch of the border taken (feature edges meeting it every few px): no even spacing exists
+    raise InputError(
+        f"method 'artistic' cannot keep {int(bad.sum())} of its points {gap:.3g} px apart on this image "
+        "(its feature edges crowd it); ask for fewer faces or a lower --max-constrained"
+    )
+
+
+def _border_slot(p, i, gap, rng, width, height):
+    """Move border point i to a place on the border at least `gap` from every other point: drawn uniformly
+    from the free stretches of all four sides (it may change side; the number of border points, and so the
+    face count, stays). Returns its new side, or None when no stretch is free."""
+    q = np.delete(p, i, axis=0)
+    stretches = []
+    for side, along, across, at, length in (
+        (LEFT, 1, 0, 0.0, height),
+        (TOP, 0, 1, 0.0, width),
+        (RIGHT, 1, 0, width, height),
+        (BOTTOM, 0, 1, height, width),
+    ):
+        near = np.abs(q[:, across] - at) < gap  # on this side, or close enough to crowd it
+        t = np.sort(np.concatenate([[0.0, length], q[near, along]]))  # its corners bound every side
+        lo, hi = t[:-1] + gap, t[1:] - gap
+        stretches += [(side, along, across, at, a, b) for a, b in zip(lo, hi, strict=True) if b > a]
+    if not stretches:
+        return None
+    sizes = np.array([b - a for *_, a, b in stretches])
+    side, along, across, at, a, b = stretches[rng.choice(len(stretches), p=sizes / sizes.sum())]
+    p[i, along], p[i, across] = rng.uniform(a, b), at
+    return side
 
 
 def _counts(faces, points, width, height, li, cons: Constraints) -> tuple[int, int]:

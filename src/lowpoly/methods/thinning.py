@@ -25,6 +25,27 @@ from .registry import Option, register
 DEFAULT_FACES = 512
 
 
+def _ranking(image, faces, points, n_superpixels, **kw):
+    """`rank` with enough candidates for `faces` (or `points`): when the superpixels asked for give too few,
+    more are asked for (up to SLIC's finest, 2 px regions); past that the image cannot hold the mesh."""
+    h, w = image.shape[:2]
+    finest = max(4, h * w // 4)
+    n = n_superpixels
+    while True:
+        r = rank(image, n_superpixels=n, **kw)
+        short = faces / r.max_faces() if points is None else points / r.n_candidates
+        if short <= 1 or n >= finest:
+            break
+        n = min(finest, int(n * 1.5 * short) + 1)
+    if short > 1:  # at the finest superpixels and still too few candidates
+        top = f"{r.max_faces()} faces" if points is None else f"{r.n_candidates} points"
+        raise InputError(
+            f"method 'thinning' can make at most {top} on this {w}x{h} image (its finest superpixels give "
+            f"{r.n_candidates} candidates); ask for fewer, or a larger --size"
+        )
+    return r
+
+
 @register(
     "thinning",
     "SLIC junctions ranked by adaptive thinning; any --points K or exact --faces F; --contrast, --weights",
@@ -105,7 +126,7 @@ def run(
     if weight_mode not in ("keep", "scale", "rank"):
         raise InputError(f"unknown weight mode {weight_mode!r}: use keep, scale or rank")
     at_rank = weights if weight_mode == "rank" else None
-    ranking = rank(image, n_superpixels=n_superpixels, criterion=criterion, stat=stat, weights=at_rank)
+    ranking = _ranking(image, faces, points, n_superpixels, criterion=criterion, stat=stat, weights=at_rank)
     at_mesh = None if weight_mode == "rank" else weights
     mode = "keep" if weight_mode == "rank" else weight_mode
     return ranking.mesh(

@@ -22,12 +22,13 @@ def sample_points(density: np.ndarray, n: int, rng: np.random.Generator, jitter:
     h, w = density.shape
     if n <= 0:
         return np.empty((0, 2))
-    p = np.asarray(density, dtype=np.float64).ravel()
-    p = np.where(np.isfinite(p) & (p > 0), p, 0.0)
-    p = p + 1e-9 * max(p.max(), 1.0)  # every pixel possible, so n up to w·h distinct pixels always exist
+    p = np.array(density, dtype=np.float64).ravel()  # a copy, changed in place (large images)
+    p[~(np.isfinite(p) & (p > 0))] = 0.0
+    p += 1e-9 * max(p.max(), 1.0)  # every pixel possible, so n up to w·h distinct pixels always exist
     if n > p.size:
         raise ValueError(f"cannot draw {n} distinct pixels from a {w}x{h} image")
-    idx = rng.choice(p.size, size=n, replace=False, p=p / p.sum())
+    p /= p.sum()
+    idx = rng.choice(p.size, size=n, replace=False, p=p)
     y, x = np.divmod(idx, w)
     off = rng.uniform(-jitter, jitter, size=(n, 2))
     return np.stack([x + 0.5 + off[:, 0], y + 0.5 + off[:, 1]], axis=1)

@@ -49,10 +49,15 @@ def image_signature(image: np.ndarray, thumb: int = 64, blur: float = 0.045) -> 
 
 def edge_map(image: np.ndarray, sigma: float = 1.0) -> np.ndarray:
     """Gradient magnitude of the (slightly blurred) image, max over channels, normalized to [0, 1]."""
-    img = image.astype(np.float32)
+    img = np.asarray(image, np.float32)
     if sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), sigma)
     gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3)
-    mag = np.sqrt(gx * gx + gy * gy)
+    del img
+    gx *= gx  # in place: each full-size temporary of a 12 MP photo is 144 MB
+    gy *= gy
+    gx += gy
+    del gy
+    mag = np.sqrt(gx, out=gx)
     return _normalize(mag.max(axis=2) if mag.ndim == 3 else mag)

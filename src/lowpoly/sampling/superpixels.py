@@ -38,6 +38,9 @@ def slic_labels(
     h, w = image.shape[:2]
     lab = cv2.cvtColor((np.clip(image, 0, 1) * 255).astype(np.uint8), cv2.COLOR_RGB2LAB)
     size = max(2, int(round(np.sqrt(h * w / max(int(n_segments), 1)))))
+    # OpenCV's SLIC writes out of bounds (a segfault) when a region is over twice the image's shorter side:
+    # no larger than that side, a thin image gets more, smaller superpixels instead
+    size = max(2, min(size, h, w))
     s = cv2.ximgproc.createSuperpixelSLIC(
         lab, algorithm=cv2.ximgproc.SLIC, region_size=size, ruler=float(ruler)
     )

@@ -314,7 +314,7 @@ def _evaluate(
                 # the optimum is the cheapest placement: take it when it passes, skip the fallbacks
                 if ok and (not safe or _passes(z[0], z[1], u, w, fu, nu, fw, nw, P, faces, amin2, min_angle)):
                     out[0], out[1] = z[0], z[1]
-                    return max(c, 0.0), nshared
+                    return max(c, 0.0) + _tie(P, u, w), nshared
                 ccost[0] = inf  # singular or fails a check
                 if not fallback:
                     return inf, nshared
@@ -329,8 +329,17 @@ def _evaluate(
         px, py = cand[ci, 0], cand[ci, 1]
         if not safe or _passes(px, py, u, w, fu, nu, fw, nw, P, faces, amin2, min_angle):
             out[0], out[1] = px, py
-            return max(c, 0.0), nshared
+            return max(c, 0.0) + _tie(P, u, w), nshared
     return inf, nshared
+
+
+@njit(cache=True, inline="always")
+def _tie(P, u, w):
+    # a cost too small to reorder real errors, which breaks exact ties (a flat image's quadrics are all
+    # zero) by edge length: without it the lowest-index vertex wins every tie, gathers a huge star and every
+    # collapse re-evaluates all of it (31 s instead of 0.3 s for a solid 155x99 image)
+    dx, dy = P[u, 0] - P[w, 0], P[u, 1] - P[w, 1]
+    return 1e-9 * (dx * dx + dy * dy)
 
 
 @njit(cache=True)
