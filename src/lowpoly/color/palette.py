@@ -187,7 +187,9 @@ def read_palette_file(path: str | Path) -> Palette:
     except OSError as e:
         raise InputError(f"cannot read palette file {str(path)!r}: {e.strerror}") from None
     except UnicodeDecodeError:
-        raise InputError(f"palette file {str(path)!r} is not text (a .hex file lists one rrggbb a line)") from None
+        raise InputError(
+            f"palette file {str(path)!r} is not text (a .hex file lists one rrggbb a line)"
+        ) from None
     readers = {".hex": _read_hex_file, ".txt": _read_hex_file, ".gpl": _read_gpl, ".json": _read_json}
     reader = readers.get(path.suffix.lower())
     if reader is None:

@@ -27,23 +27,26 @@ DEFAULT_FACES = 512
 
 def _ranking(image, faces, points, n_superpixels, **kw):
     """`rank` with enough candidates for `faces` (or `points`): when the superpixels asked for give too few,
-    more are asked for (up to SLIC's finest, 2 px regions); past that the image cannot hold the mesh."""
+    more are asked for, up to SLIC's finest (2 px regions); the ranking with the most candidates is kept.
+    Past that the image cannot hold the mesh (close junctions merge, so finer is not always more)."""
     h, w = image.shape[:2]
     finest = max(4, h * w // 4)
     n = n_superpixels
+    best = None
     while True:
         r = rank(image, n_superpixels=n, **kw)
-        short = faces / r.max_faces() if points is None else points / r.n_candidates
+        best = r if best is None or r.n_candidates > best.n_candidates else best
+        short = faces / best.max_faces() if points is None else points / best.n_candidates
         if short <= 1 or n >= finest:
             break
-        n = min(finest, int(n * 1.5 * short) + 1)
+        n = min(finest, int(n * min(4.0, 1.5 * short)) + 1)
     if short > 1:  # at the finest superpixels and still too few candidates
-        top = f"{r.max_faces()} faces" if points is None else f"{r.n_candidates} points"
+        top = f"{best.max_faces()} faces" if points is None else f"{best.n_candidates} points"
         raise InputError(
-            f"method 'thinning' can make at most {top} on this {w}x{h} image (its finest superpixels give "
-            f"{r.n_candidates} candidates); ask for fewer, or a larger --size"
+            f"method 'thinning' can make at most {top} on this {w}x{h} image (its superpixels give at most "
+            f"{best.n_candidates} candidates); ask for fewer, or a larger --size"
         )
-    return r
+    return best
 
 
 @register(
