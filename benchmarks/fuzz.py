@@ -12,7 +12,8 @@ Verdicts:
            palette color with a matching palette index
   refused  `InputError` with a one-line message
   FAIL     anything else: another exception, a `MeshError`, a failed check above, a multi-line message, a
-           crashed worker (e.g. a segfault) or a case over the timeout
+           crashed worker (e.g. a segfault), a case over the CPU-time limit (60 s) or the wall-time
+           guard against hangs (600 s)
 
 Every 50th ok case is run a second time in the same worker; ``det`` says whether both results were equal.
 
@@ -224,19 +225,22 @@ def run_case(case: dict) -> dict:
     import lowpoly
 
     kwargs = {k: v for k, v in case.items() if k != "family"}
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
+
+    def took():
+        return dict(seconds=time.perf_counter() - t, cpu=time.process_time() - c)
+
     try:
         mesh = lowpoly.stylize(**kwargs)
     except lowpoly.InputError as e:
         msg = str(e)
-        verdict = "refused" if msg and "\n" not in msg else "FAIL"
-        return dict(verdict=verdict, seconds=time.perf_counter() - t, reason=msg)
+        return dict(verdict="refused" if msg and "\n" not in msg else "FAIL", reason=msg, **took())
     except Exception as e:  # noqa: BLE001 - every other outcome is what the campaign looks for
         tb = traceback.format_exc(limit=-3)
-        return dict(verdict="FAIL", seconds=time.perf_counter() - t, error=f"{type(e).__name__}: {e}", tb=tb)
-    seconds = time.perf_counter() - t
+        return dict(verdict="FAIL", error=f"{type(e).__name__}: {e}", tb=tb, **took())
+    spent = took()
     problems = check_result(mesh, case["faces"], case["colors"])
-    out = dict(verdict="FAIL" if problems else "ok", seconds=seconds)
+    out = dict(verdict="FAIL" if problems else "ok", **spent)
     if problems:
         out["error"] = "; ".join(problems)
     out["_mesh"] = mesh
@@ -264,13 +268,23 @@ def _warm_up() -> None:
             pass
 
 
-def _worker(conn, seed: int) -> None:
+def _cpu_limit(seconds: float) -> None:
+    """Let this process spend at most `seconds` more CPU time (the kernel ends it with SIGXCPU past that)."""
+    import resource
+
+    used = sum(resource.getrusage(resource.RUSAGE_SELF)[:2])
+    hard = resource.getrlimit(resource.RLIMIT_CPU)[1]
+    resource.setrlimit(resource.RLIMIT_CPU, (int(used + seconds) + 1, hard))
+
+
+def _worker(conn, seed: int, cpu_limit: float) -> None:
     _warm_up()
     conn.send("ready")
     while True:
         index = conn.recv()
         if index is None:
             return
+        _cpu_limit(cpu_limit)
         case = make_case(seed, index)
         res = run_case(case)
         mesh = res.pop("_mesh", None)
@@ -303,14 +317,14 @@ def _describe(case: dict) -> dict:
 class _Slot:
     """One worker process and the case it is running."""
 
-    def __init__(self, ctx, seed):
-        self.ctx, self.seed = ctx, seed
+    def __init__(self, ctx, seed, cpu_limit):
+        self.ctx, self.seed, self.cpu_limit = ctx, seed, cpu_limit
         self.index, self.started = None, 0.0
         self._start()
 
     def _start(self):
         self.conn, child = self.ctx.Pipe()
-        self.proc = self.ctx.Process(target=_worker, args=(child, self.seed), daemon=True)
+        self.proc = self.ctx.Process(target=_worker, args=(child, self.seed, self.cpu_limit), daemon=True)
         self.proc.start()
         child.close()
         if not self.conn.poll(900) or self.conn.recv() != "ready":  # warm-up is not a case's time
@@ -320,6 +334,13 @@ class _Slot:
         self.conn.send(index)
         self.index, self.started = index, time.perf_counter()
 
+    def death(self) -> dict:
+        """The record of a case whose worker ended before answering."""
+        self.proc.join(timeout=10)
+        code = self.proc.exitcode
+        why = f"over the {self.cpu_limit:g} s CPU limit" if code == -24 else f"worker crashed (exit {code})"
+        return dict(verdict="FAIL", seconds=time.perf_counter() - self.started, error=why)
+
     def restart(self):
         self.proc.kill()
         self.proc.join()
@@ -327,9 +348,12 @@ class _Slot:
 
 
 def campaign(
-    cases: int, seed: int, jobs: int, timeout: float, results: Path, quiet: bool = False
+    cases: int, seed: int, jobs: int, timeout: float, results: Path, quiet: bool = False, wall: float = 600.0
 ) -> list[dict]:
-    """Run cases 0…cases−1 not yet in `results` (JSON lines), `jobs` at a time; return all records."""
+    """Run cases 0…cases−1 not yet in `results` (JSON lines), `jobs` at a time; return all records.
+
+    A case may use `timeout` seconds of CPU time (enforced by the kernel: on a shared machine wall time
+    measures the other users as much as the case) and `wall` seconds of wall time (a guard against hangs)."""
     results.parent.mkdir(parents=True, exist_ok=True)
     done = {}
     if results.exists():
@@ -340,7 +364,7 @@ def campaign(
                     done[r["index"]] = r
     todo = [i for i in range(cases) if i not in done]
     ctx = mp.get_context("fork" if sys.platform != "win32" else "spawn")
-    slots = [_Slot(ctx, seed) for _ in range(min(jobs, max(len(todo), 1)))]
+    slots = [_Slot(ctx, seed, timeout) for _ in range(min(jobs, max(len(todo), 1)))]
     queue = list(reversed(todo))
     t0 = time.perf_counter()
     n_new = 0
@@ -350,6 +374,8 @@ def campaign(
             nonlocal n_new
             rec = dict(seed=seed, index=index, **_describe(make_case(seed, index)), **res)
             rec["seconds"] = round(rec["seconds"], 4)
+            if "cpu" in rec:
+                rec["cpu"] = round(rec["cpu"], 4)
             done[index] = rec
             out.write(json.dumps(rec, default=str) + "\n")
             out.flush()
@@ -376,21 +402,16 @@ def campaign(
                     except EOFError:
                         res = None
                     if res is None:
-                        res = dict(verdict="FAIL", seconds=0.0, error=f"worker died (exit {s.proc.exitcode})")
+                        res = s.death()
                         s.restart()
                     record(s.index, res)
                 elif not s.proc.is_alive():
-                    res = dict(
-                        verdict="FAIL",
-                        seconds=time.perf_counter() - s.started,
-                        error=f"worker crashed (exit {s.proc.exitcode})",
-                    )
-                    record(s.index, res)
+                    record(s.index, s.death())
                     s.restart()
-                elif time.perf_counter() - s.started > timeout:
+                elif time.perf_counter() - s.started > wall:
                     record(
                         s.index,
-                        dict(verdict="FAIL", seconds=timeout, error=f"over the {timeout:g} s timeout"),
+                        dict(verdict="FAIL", seconds=wall, error=f"over the {wall:g} s wall-time guard"),
                     )
                     s.restart()
                 else:
@@ -419,18 +440,20 @@ def table(records: list[dict], seconds: float | None = None) -> str:
     for r in records:
         by[r["method"]].append(r)
     lines = [
-        "| method | cases | ok | refused | FAIL | time p50 | p90 | p99 | max | determinism (same result twice) |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| method | cases | ok | refused | FAIL | CPU p50 | p90 | p99 | max | wall max | same result twice |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
 
     def row(name, rs):
-        t = np.array([r["seconds"] for r in rs]) if rs else np.zeros(1)
+        # CPU seconds of the case (wall seconds, an upper bound, for records made before CPU was logged)
+        t = np.array([r.get("cpu", r["seconds"]) for r in rs]) if rs else np.zeros(1)
+        wall = max((r["seconds"] for r in rs), default=0.0)
         v = Counter(r["verdict"] for r in rs)
         det = [r["det"] for r in rs if "det" in r]
         p50, p90, p99 = np.percentile(t, [50, 90, 99])
         return (
             f"| {name} | {len(rs)} | {v['ok']} | {v['refused']} | {v['FAIL']} | {p50:.2f} s | {p90:.2f} s | "
-            f"{p99:.2f} s | {t.max():.2f} s | {sum(det)}/{len(det)} |"
+            f"{p99:.2f} s | {t.max():.2f} s | {wall:.1f} s | {sum(det)}/{len(det)} |"
         )
 
     for name in sorted(by):
@@ -449,6 +472,13 @@ def table(records: list[dict], seconds: float | None = None) -> str:
         lines += [
             f"- #{r['index']} {r['method']} {r['family']}: {r.get('error', r.get('reason'))}"
             for r in fails[:30]
+        ]
+    walls = sum("cpu" not in r for r in records)
+    if walls:
+        lines += [
+            "",
+            f"{walls} of the {len(records)} records hold wall time only (made before CPU time was logged); "
+            "for them the CPU columns show wall time, an upper bound.",
         ]
     fam = Counter(r["family"] for r in records)
     lines += ["", "Image families: " + ", ".join(f"{k} {n}" for k, n in sorted(fam.items())) + "."]
@@ -478,22 +508,35 @@ def write_doc(text: str, cases: int, seed: int, jobs: int, timeout: float) -> No
     DOC.write_text(doc)
 
 
+def _index(record: dict) -> int:
+    return record["index"]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=max(1, (os.cpu_count() or 2)))
-    ap.add_argument("--timeout", type=float, default=60.0, help="seconds a case may take")
+    ap.add_argument("--timeout", type=float, default=60.0, help="CPU seconds a case may take")
+    ap.add_argument("--wall", type=float, default=600.0, help="wall seconds before a case counts as hung")
     ap.add_argument("--results", type=Path, default=RESULTS, help="JSON lines, read back to resume")
     ap.add_argument("--write", action="store_true", help="write the table into docs/benchmarks.md")
     ap.add_argument("--show", type=int, default=None, metavar="INDEX", help="print one case's arguments")
+    ap.add_argument("--report", action="store_true", help="only tabulate the cases already in --results")
     args = ap.parse_args(argv)
     if args.show is not None:
         print(_describe(make_case(args.seed, args.show)))
         return 0
     t = time.perf_counter()
-    records = campaign(args.cases, args.seed, args.jobs, args.timeout, args.results)
-    text = table(records, time.perf_counter() - t)
+    if args.report:
+        records = [json.loads(line) for line in args.results.read_text().splitlines() if line.strip()]
+        records = sorted(
+            (r for r in records if r["seed"] == args.seed and r["index"] < args.cases), key=_index
+        )
+        text = table(records)
+    else:
+        records = campaign(args.cases, args.seed, args.jobs, args.timeout, args.results, wall=args.wall)
+        text = table(records, time.perf_counter() - t)
     print(text)
     if args.write:
         write_doc(text, args.cases, args.seed, args.jobs, args.timeout)

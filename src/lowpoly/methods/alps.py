@@ -215,9 +215,7 @@ def _alps(
     elif grid:
         mesh, target_faces, dens_opt = grid_mesh(wid, hgt, faces), faces, dens
     elif circle:
-        mesh, locked = circle_mesh(  # a ring at least 2 px inside the canvas: no sliver against its border
-            wid, hgt, faces, rng, radius=float(np.clip(1.0 - 4.0 / min(wid, hgt), 0.5, 0.99))
-        )
+        mesh, locked = circle_mesh(wid, hgt, faces, rng)
         target_faces, dens_opt = faces, dens
     else:
         target_faces = faces
