@@ -226,7 +226,7 @@ def _alps(
     # the line search never shrinks a face below min(min_area, its area before the step), and collapses and
     # flips make none under min_area: on a tiny image whose first mesh already has smaller faces, the floor
     # the result can promise is that mesh's smallest face
-    min_area = min(min_area, float(mesh.areas.min()))
+    floor = 0.5 * min(min_area, float(mesh.areas.min()))
     res = optimize(
         mesh,
         guide,
@@ -259,7 +259,7 @@ def _alps(
         if symmetry:
             out = mirror(out)
         # final check: valid, and no sliver under the area floor (a MeshError is a bug, never a warning)
-        out.validate(min_area=0.5 * min_area)
+        out.validate(min_area=floor)
         sharp = int((np.degrees(out.angles.min(axis=1)) < min_angle - 1e-6).sum())
         out.meta["alps"] = {
             "steps": steps,
