@@ -93,7 +93,7 @@ def _chosen_options(args, entry, lookup, switch: str) -> dict:
     options = {}
     for dest, owners in args.owners.items():
         value = getattr(args, dest, None)
-        if value is None or value is False:
+        if value is None:  # not given (every registry flag defaults to None; a store_false flag gives False)
             continue
         if dest not in mine:
             flag = next(o.flag for n in owners for o in lookup(n).options if o.dest == dest)
@@ -240,6 +240,10 @@ def _cmd_stylize(args) -> int:
         from .fabricate import check_width
 
         check_width(args.svg_width_mm)
+    if args.png_width is not None:
+        from .export.png import check_size
+
+        check_size(width=args.png_width)
     method = get_method(args.method)
     options = _chosen_options(args, method, get_method, "--method")
     fab_dir = _fabricate_target(args)
@@ -264,16 +268,17 @@ def _cmd_stylize(args) -> int:
         plan_out=args.plan_out,
         **options,
     )
-    for o in outs:
-        fmt = args.format if o == streams.STDIO else None
+    if outs == [streams.STDIO]:
         export.save(
             mesh,
-            streams.target(o),
-            format=fmt,
+            streams.target(streams.STDIO),
+            format=args.format,
             seams=args.seams,
             width=args.png_width,
             width_mm=args.svg_width_mm,
         )
+    else:  # files: all or nothing
+        export.save_all(mesh, outs, seams=args.seams, width=args.png_width, width_mm=args.svg_width_mm)
     if fab_dir is not None:
         from .fabricate import fabricate
 
@@ -584,6 +589,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv == ["--version"]:  # answered before the parser imports every method's module
+        from . import __version__
+
+        print(f"lowpoly {__version__}")
+        return 0
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -17,15 +17,14 @@ from __future__ import annotations
 import numpy as np
 
 from . import __version__
-from ._check import check_faces, check_seed
+from ._check import check_faces, check_options, check_seed
 from .color.faces import MODES
 from .color.palette import parse_palette
 from .errors import InputError, MeshError
 from .image import load_image, resize, working_size
 from .mesh import Mesh
 from .methods import get_method
-from .plan import DETAIL, Plan, color_plan, save_plan
-from .plan.islands import merge_islands
+from .plan import DETAIL, Plan
 
 DEFAULT_SIZE = 512
 DEFAULT_FACES = 512
@@ -110,6 +109,10 @@ def stylize(
     unknown = set(options) - known
     if unknown:
         raise InputError(f"method {method!r} has no option(s) {', '.join(sorted(unknown))}")
+    options = check_options(m, options)
+    from .plan import color_plan, save_plan
+    from .plan.islands import merge_islands
+
     plan = None
     wants_plan = colors == "plan" or ("plan" in known and options.get("plan", True) is not False)
     if pal is not None and wants_plan:

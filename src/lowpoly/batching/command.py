@@ -131,7 +131,7 @@ def run_command(args) -> int:
     sweeps = {k: getattr(args, k) for k in CORE}
     for dest in args.owners:
         value = getattr(args, dest, None)
-        if value is not None and value is not False:
+        if value is not None:  # not given is None; a given store_false flag (--no-plan) is False
             sweeps[dest] = value
     export = dict(
         formats=args.format,

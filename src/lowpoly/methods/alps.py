@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._check import check_device
 from ..color.palette import Palette, parse_palette
 from ..errors import InputError
 from ..image import load_image, resize
@@ -45,6 +46,13 @@ def initial_mesh(
     bp = border_points(width, height, h)
     pts = np.concatenate([bp, stipple(density, n_in, rng, fixed=bp, iterations=iterations)])
     return Mesh(pts, delaunay(pts), width, height)
+
+
+def _start_faces(faces: int, ratio: float, area: float) -> int:
+    """Faces of the initial mesh, which the simplifier brings down to `faces`: `ratio` times more, but no more
+    than one per pixel (its stippled points go to distinct pixels, and smaller faces than that would fall
+    under the area floor)."""
+    return max(faces, min(int(ratio * faces), int(area)))
 
 
 def _density_map(spec, image: np.ndarray, gamma: float) -> np.ndarray:
@@ -104,6 +112,7 @@ def alps(
     (`lowpoly.plan`): True makes one from `detail` and `subject`, a `Plan` is used as given, False steers
     towards the palette-mapped photo as the paper does. `sharpen` is the softmax temperature reached by the
     end of the run (1 = the paper's softmax)."""
+    check_device(device)
     import torch
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
@@ -218,7 +227,7 @@ def _alps(
             from ..simplify import simplify as simplifier
         except ImportError:  # no simplifier stage: start at F faces and keep the topology
             simplifier = None
-    coarse = simplifier is not None
+    coarse = simplifier is not None and steps > 0  # simplification happens during the steps
     if symmetry:
         if faces % 2:
             raise InputError(
@@ -227,7 +236,7 @@ def _alps(
         half_w = wid / 2.0
         dsym = 0.5 * (dens + dens[:, ::-1])[:, : max(2, wid // 2)]
         target_faces = faces // 2
-        start = int(ratio * target_faces) if coarse else target_faces
+        start = _start_faces(target_faces, ratio, half_w * hgt) if coarse else target_faces
         mesh = initial_mesh(half_w, hgt, start, dsym, rng)
         dens_opt = dsym
     elif grid:
@@ -237,10 +246,14 @@ def _alps(
         target_faces, dens_opt = faces, dens
     else:
         target_faces = faces
-        start = int(ratio * faces) if coarse else faces
+        start = _start_faces(faces, ratio, wid * hgt) if coarse else faces
         mesh = initial_mesh(wid, hgt, start, dens, rng)
         dens_opt = dens
     min_area = max(0.5, 1.0 * (max(wid, hgt) / 512.0) ** 2)  # ≥ 1 px² at 512 px, never under 0.5 px²
+    # the line search never shrinks a face below min(min_area, its area before the step), and collapses and
+    # flips make none under min_area: on a tiny image whose first mesh already has smaller faces, the floor
+    # the result can promise is that mesh's smallest face
+    floor = 0.5 * min(min_area, float(mesh.areas.min()))
     res = optimize(
         mesh,
         guide,
@@ -276,7 +289,7 @@ def _alps(
         if symmetry:
             out = mirror(out)
         # final check: valid, and no sliver under the area floor (a MeshError is a bug, never a warning)
-        out.validate(min_area=0.5 * min_area)
+        out.validate(min_area=floor)
         sharp = int((np.degrees(out.angles.min(axis=1)) < min_angle - 1e-6).sum())
         out.meta["alps"] = {
             "steps": steps,

@@ -32,9 +32,6 @@ import numpy as np
 from .._check import check_seed
 from ..color.palette import Palette
 from ..errors import InputError
-from .assign import assign_colors
-from .regions import segment, smooth
-from .subject import estimate_subject
 
 PLAN_SIZE = 256  # the plan is made at this working size (longer side) and scaled to the image
 DETAIL = 0.5
@@ -189,6 +186,10 @@ def color_plan(
     faces : int
         The triangle budget the plan is for: its smallest region is about the size of a few faces.
     """
+    from .assign import assign_colors
+    from .regions import segment, smooth
+    from .subject import estimate_subject
+
     seed = check_seed(seed)
     detail = _detail(detail)
     if not isinstance(palette, Palette):

@@ -31,7 +31,6 @@ import cv2
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
-from skimage.segmentation import slic
 
 from ..color.space import srgb_to_oklab
 
@@ -50,6 +49,8 @@ class Subject:
 
 
 def _superpixels(lab: np.ndarray, n: int, seed: int) -> np.ndarray:
+    from skimage.segmentation import slic
+
     return slic(
         lab,
         n_segments=n,
