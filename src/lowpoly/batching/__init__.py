@@ -26,7 +26,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ..errors import InputError
-from .jobs import FORMATS, make_jobs
+from .jobs import DEFAULTS, FORMATS, make_jobs
 from .manifest import Manifest, is_done, settings
 
 __all__ = ["batch", "run_batch", "Interrupted"]
@@ -44,7 +44,7 @@ def batch(
     inputs,
     out_dir,
     *,
-    method="delaunay",
+    method=DEFAULTS["method"],
     faces=None,
     palette=None,
     colors=None,
