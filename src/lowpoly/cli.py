@@ -505,7 +505,13 @@ def _cmd_compare(args) -> int:
     return 0
 
 
-COMMANDS = [_add_stylize, _add_palettes, _add_info, _add_fabricate, _add_compare]
+def _add_serve(sub) -> None:
+    from .serve.command import add_parser
+
+    add_parser(sub)
+
+
+COMMANDS = [_add_stylize, _add_palettes, _add_info, _add_fabricate, _add_compare, _add_serve]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -39,6 +39,7 @@ def stylize(
     stat: str | None = None,
     progress: bool = False,
     palette_match: bool = True,
+    callback=None,
     **options,
 ) -> Mesh:
     """Turn an image into a low-poly Mesh.
@@ -66,6 +67,10 @@ def stylize(
         Map the image's lightness range onto the palette's before matching colors (`Palette.matched`), so
         a palette unrelated to the image's hues still shows its light and dark areas; False: plain nearest
         Oklab color.
+    callback : callable, optional
+        ``callback(step, mesh)`` after every optimization step, for methods that take steps (``alps``): the
+        current uncolored mesh at working resolution, its guidance loss in ``mesh.meta["loss"]``; raising
+        an exception there stops the run (the web app's cancel button).
     **options
         Method-specific parameters (see `lowpoly stylize --help`).
     """
@@ -95,6 +100,8 @@ def stylize(
     if unknown:
         raise InputError(f"method {method!r} has no option(s) {', '.join(sorted(unknown))}")
     rng = np.random.default_rng(seed)
+    if callback is not None:
+        options["callback"] = callback
     mesh = m.run(
         work,
         faces,
@@ -117,7 +124,7 @@ def stylize(
         colors=colors,
         seed=seed,
         size=size,
-        options={k: v for k, v in options.items() if v is not None},
+        options={k: v for k, v in options.items() if v is not None and k != "callback"},
         version=__version__,
     )
     return mesh

@@ -220,7 +220,8 @@ def optimize(
     progress : bool
         Show a tqdm bar with the loss and the face count.
     callback : callable, optional
-        ``callback(step, mesh)`` after every step with the current (uncolored) mesh, e.g. to check it.
+        ``callback(step, mesh)`` after every step with the current (uncolored) mesh, e.g. to check it; the
+        step's guidance loss is in ``mesh.meta["loss"]``.
     refine_steps, refine_fairness : int, float
         Steps of the argmax refinement after the main loop (`lowpoly.optimize.refine`; 0: the argmax
         version is the field's argmax on the softmax geometry, as in the paper) and its mean-fairness target.
@@ -256,7 +257,8 @@ def optimize(
     def report(step, g, V):  # log, check and show one step (main loop and refinement alike)
         history.append((g, state.mesh.n_faces))
         if callback is not None:
-            callback(step, state.mesh.replace(vertices=V.detach().cpu().numpy()))
+            meta = {**state.mesh.meta, "loss": g}
+            callback(step, state.mesh.replace(vertices=V.detach().cpu().numpy(), meta=meta))
         if bar is not None:
             bar.set_postfix(loss=f"{g:.4g}", faces=state.mesh.n_faces * (2 if mirror else 1))
             bar.update(1)

@@ -1,0 +1,501 @@
+"""The FastAPI app: one page (static, shipped in the package) and a small JSON API.
+
+Every refusal is a 4xx with ``{"error": "..."}`` in plain words; a full queue is 503 with Retry-After.
+
+==========================================  ==================================================================
+``GET  /``                                  the page
+``GET  /api/info``                          methods and their options, palettes, examples, kinds, limits
+``POST /api/photos``                        multipart ``file`` (an image) or ``example`` (a bundled photo)
+``GET  /api/photos/{id}/image.png``         the photo at working size
+``POST /api/photos/{id}/rank``              thinning ranking job; multipart ``superpixels``, ``criterion``,
+                                            optional ``weights`` (the brush's gray map as PNG)
+``POST /api/photos/{id}/stylize``           any method as a job; JSON ``method, faces, palette, colors, seed,
+                                            options``
+``GET  /api/jobs/{id}``                     state, queue position, the latest progress
+``GET  /api/jobs/{id}/events``              the same as server-sent events, until the job ends
+``POST /api/jobs/{id}/cancel``              stop it (queued or running)
+``GET  /api/jobs/{id}/mesh``                the mesh as JSON; for a ranking: ``faces, contrast, palette,
+                                            colors`` pick it
+``GET  /api/jobs/{id}/download/{what}``     ``svg``, ``png``, ``json`` or a fabrication kind (a zip;
+                                            ``width_mm``)
+``POST /api/palette``                       multipart ``file``: a .hex, .gpl or .json palette → its colors
+==========================================  ==================================================================
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import re
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
+from fastapi.staticfiles import StaticFiles
+from starlette.concurrency import run_in_threadpool
+from starlette.exceptions import HTTPException
+from starlette.formparsers import MultiPartException
+from starlette.requests import ClientDisconnect
+
+from ..errors import InputError
+from ..thinning.ranking import CRITERIA
+from . import work
+from .jobs import FINISHED, Busy, JobQueue
+from .limits import Limits
+from .uploads import UploadError, decode, display_name
+
+STATIC = Path(__file__).parent / "static"
+_ID = re.compile(r"^[0-9a-f]{32}$")
+
+
+class _BodyLimit:
+    """Refuse a request body over `max_bytes`: at once from its Content-Length, or as it streams in."""
+
+    def __init__(self, app, max_bytes: int):
+        self.app, self.max_bytes = app, max_bytes
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        too_big = f"the upload is larger than the limit of {self.max_bytes // (1024 * 1024)} MB"
+        length = dict(scope["headers"]).get(b"content-length")
+        if length is not None:
+            try:
+                n = int(length)
+            except ValueError:
+                return await JSONResponse({"error": "malformed Content-Length header"}, 400)(
+                    scope, receive, send
+                )
+            if n > self.max_bytes:
+                return await JSONResponse({"error": too_big}, 413)(scope, receive, send)
+        seen = 0
+
+        async def limited():
+            nonlocal seen
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.max_bytes:
+                    raise HTTPException(413, too_big)
+            return message
+
+        await self.app(scope, limited, send)
+
+
+def _error(status: int, message: str, **headers) -> JSONResponse:
+    return JSONResponse({"error": message}, status_code=status, headers=headers or None)
+
+
+def create_app(limits: Limits | None = None) -> FastAPI:
+    """The web app with its own photo store and job queue (`limits` bounds them all)."""
+    limits = limits or Limits()
+    jobs = JobQueue(limits.workers, limits.queue, limits.job_seconds, limits.keep_seconds)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app):
+        yield
+        jobs.close()
+
+    app = FastAPI(title="lowpoly", docs_url=None, redoc_url=None, openapi_url=None, lifespan=lifespan)
+    app.add_middleware(_BodyLimit, max_bytes=limits.max_upload_bytes)
+    photos = work.Photos(limits.max_photos, limits.keep_seconds)
+    heavy = threading.BoundedSemaphore(limits.decoders)  # decoding uploads, building zips
+    app.state.limits, app.state.jobs, app.state.photos = limits, jobs, photos
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+
+    @app.exception_handler(UploadError)
+    async def _upload_error(request, e: UploadError):
+        return _error(e.status, e.message)
+
+    @app.exception_handler(InputError)
+    async def _input_error(request, e: InputError):
+        return _error(400, str(e))
+
+    @app.exception_handler(Busy)
+    async def _busy(request, e: Busy):
+        return _error(503, str(e), **{"Retry-After": "30"})
+
+    @app.exception_handler(HTTPException)
+    async def _http_error(request, e: HTTPException):
+        plain = {
+            404: "no such address on this server",
+            405: f"this address does not take {request.method} requests",
+        }
+        detail = str(e.detail)
+        if detail in ("Not Found", "Method Not Allowed"):
+            detail = plain[e.status_code]
+        return _error(e.status_code, detail)
+
+    def photo_of(photo_id: str) -> work.Photo:
+        photo = photos.get(photo_id) if _ID.match(photo_id) else None
+        if photo is None:
+            raise HTTPException(404, "no such photo (photos are dropped after a while): upload it again")
+        return photo
+
+    def job_of(job_id: str):
+        job = jobs.get(job_id) if _ID.match(job_id) else None
+        if job is None:
+            raise HTTPException(404, "no such job (results are dropped after a while): run it again")
+        return job
+
+    def finished(job):
+        if job.state != "done":
+            raise HTTPException(409, f"the job is {job.state}" + (f": {job.error}" if job.error else ""))
+        return job.result
+
+    def with_heavy(fn, *args):
+        if not heavy.acquire(timeout=20):
+            raise Busy("the server is busy decoding other uploads; try again in a minute")
+        try:
+            return fn(*args)
+        finally:
+            heavy.release()
+
+    async def form_of(request: Request):
+        try:
+            return await request.form(max_files=2, max_fields=16, max_part_size=64 * 1024)
+        except ClientDisconnect:
+            raise HTTPException(400, "the upload was cancelled before it arrived") from None
+        except MultiPartException as e:
+            raise HTTPException(400, f"malformed form upload: {e.message}") from None
+        except (ValueError, KeyError, AssertionError):
+            raise HTTPException(400, "malformed form upload: send multipart/form-data") from None
+
+    async def file_bytes(form, key: str) -> tuple[bytes, str] | None:
+        f = form.get(key)
+        if f is None or isinstance(f, str):
+            return None
+        try:
+            return await f.read(), display_name(f.filename)
+        except ClientDisconnect:
+            raise HTTPException(400, "the upload was cancelled before it arrived") from None
+
+    # -- the page -----------------------------------------------------------------------------------------
+    @app.get("/", include_in_schema=False)
+    def page():
+        return FileResponse(STATIC / "index.html", media_type="text/html")
+
+    @app.get("/api/info")
+    def info():
+        return _info(limits)
+
+    # -- photos -------------------------------------------------------------------------------------------
+    @app.post("/api/photos")
+    async def upload(request: Request):
+        form = await form_of(request)
+        example = form.get("example")
+        got = await file_bytes(form, "file")
+        if got is None and isinstance(example, str) and example:
+            from ..image import EXAMPLES, load_image
+
+            if example not in EXAMPLES:
+                raise HTTPException(400, f"unknown example {example!r}: choose one of {', '.join(EXAMPLES)}")
+            image = await run_in_threadpool(
+                lambda: decode_example(load_image(f"example:{example}"), limits.work_size)
+            )
+            name = example
+        elif got is not None:
+            data, name = got
+            image = await run_in_threadpool(with_heavy, decode, data, limits.max_pixels, limits.work_size)
+        else:
+            raise HTTPException(400, "send a photo as the form field 'file' (or pick an example)")
+        photo = photos.add(name, image)
+        h, w = image.shape[:2]
+        return {"photo": photo.id, "name": photo.name, "width": w, "height": h}
+
+    @app.get("/api/photos/{photo_id}/image.png")
+    def photo_png(photo_id: str):
+        return Response(_png(photo_of(photo_id).image), media_type="image/png")
+
+    @app.post("/api/photos/{photo_id}/rank", status_code=202)
+    async def rank(photo_id: str, request: Request):
+        photo = photo_of(photo_id)
+        form = await form_of(request)
+        n = _number(form.get("superpixels", "3000"), "superpixels", int, 4, 20000)
+        criterion = str(form.get("criterion", "increment"))
+        if criterion not in CRITERIA:
+            raise HTTPException(
+                400, f"unknown criterion {criterion[:40]!r}: use one of {', '.join(CRITERIA)}"
+            )
+        got = await file_bytes(form, "weights")
+        weights = None
+        if got is not None:
+            img = await run_in_threadpool(with_heavy, decode, got[0], limits.max_pixels, limits.work_size)
+            weights = img.mean(axis=2)
+        job = jobs.submit(
+            "rank", lambda job: work.rank_photo(photo, n, criterion, weights), meta={"photo": photo.id}
+        )
+        return _job_json(job, jobs)
+
+    @app.post("/api/photos/{photo_id}/stylize", status_code=202)
+    async def stylize(photo_id: str, request: Request):
+        photo = photo_of(photo_id)
+        try:
+            body = await request.json()
+        except ClientDisconnect:
+            raise HTTPException(400, "the request was cancelled before it arrived") from None
+        except (ValueError, UnicodeDecodeError):
+            raise HTTPException(400, "the request body is not valid JSON") from None
+        spec = _stylize_spec(body, limits)
+        job = jobs.submit(
+            spec["method"],
+            lambda job: work.stylize_job(job, photo, **spec),
+            meta={"photo": photo.id, "faces": spec["faces"]},
+        )
+        return _job_json(job, jobs)
+
+    # -- jobs ---------------------------------------------------------------------------------------------
+    @app.get("/api/jobs/{job_id}")
+    def job_status(job_id: str):
+        return _job_json(job_of(job_id), jobs)
+
+    @app.post("/api/jobs/{job_id}/cancel")
+    def cancel(job_id: str):
+        job = job_of(job_id)
+        jobs.cancel(job)
+        return _job_json(job, jobs)
+
+    @app.get("/api/jobs/{job_id}/events")
+    async def events(job_id: str, request: Request):
+        job = job_of(job_id)
+
+        async def stream():
+            seq, last = -1, None
+            while True:
+                for e in job.events_after(seq):
+                    seq = e["seq"]
+                    yield f"event: progress\ndata: {json.dumps(e)}\n\n"
+                status = _job_json(job, jobs)
+                key = (status["state"], status["position"])
+                if key != last:
+                    last = key
+                    yield f"event: state\ndata: {json.dumps(status)}\n\n"
+                if job.state in FINISHED or await request.is_disconnected():
+                    return
+                await asyncio.sleep(0.1)
+
+        return StreamingResponse(
+            stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"}
+        )
+
+    def mesh_for(job, params) -> object:
+        result = finished(job)
+        if job.kind != "rank":
+            return result
+        photo = photo_of(job.meta["photo"])
+        faces = _number(params.get("faces", "512"), "faces", int, 2, limits.max_faces)
+        contrast = _number(params.get("contrast", "0"), "contrast", float, 0, 100)
+        return work.thinning_mesh(result, photo, faces, contrast, params.get("palette"), params.get("colors"))
+
+    @app.get("/api/jobs/{job_id}/mesh")
+    def mesh(job_id: str, request: Request):
+        t = time.perf_counter()
+        m = mesh_for(job_of(job_id), request.query_params)
+        out = work.mesh_json(m)
+        out["server_ms"] = round(1000 * (time.perf_counter() - t), 2)
+        return Response(json.dumps(out, separators=(",", ":")), media_type="application/json")
+
+    @app.get("/api/jobs/{job_id}/download/{what}")
+    def download(job_id: str, what: str, request: Request):
+        from ..fabricate import KINDS
+
+        job = job_of(job_id)
+        m = mesh_for(job, request.query_params)
+        photo = photo_of(job.meta["photo"])
+        stem = re.sub(r"[^A-Za-z0-9_-]+", "-", Path(photo.name).stem)[:40] or "lowpoly"
+        if what in ("svg", "png", "json"):
+            data, ext = with_heavy(work.export_bytes, m, what), what
+        elif what in KINDS:
+            width = _number(request.query_params.get("width_mm", "300"), "width_mm", float, 10, 10000)
+            data, ext = with_heavy(work.fabrication_zip, m, what, width, photo.image), "zip"
+            stem = f"{stem}-{what}"
+        else:
+            raise HTTPException(
+                404, f"unknown download {what!r}: svg, png, json or one of {', '.join(KINDS)}"
+            )
+        name = f"{stem}-{m.n_faces}.{ext}"
+        return Response(
+            data,
+            media_type=work.MEDIA[ext],
+            headers={"Content-Disposition": f'attachment; filename="{name}"'},
+        )
+
+    # -- palettes -----------------------------------------------------------------------------------------
+    @app.post("/api/palette")
+    async def palette_file(request: Request):
+        from ..color.palette import read_palette_file
+
+        form = await form_of(request)
+        got = await file_bytes(form, "file")
+        if got is None:
+            raise HTTPException(400, "send the palette file as the form field 'file'")
+        data, name = got
+        suffix = Path(name).suffix.lower()
+        if suffix not in (".hex", ".txt", ".gpl", ".json"):
+            raise HTTPException(
+                400, f"unknown palette file type {suffix or '(none)'!r}: use .hex, .gpl or .json"
+            )
+        if len(data) > limits.max_palette_bytes:
+            raise HTTPException(413, "the palette file is too large for a palette")
+        with tempfile.TemporaryDirectory(prefix="lowpoly-palette-") as tmp:
+            path = Path(tmp) / f"palette{suffix}"  # our name; the user's only picks the reader
+            path.write_bytes(data)
+            try:
+                pal = read_palette_file(path)
+            except UnicodeDecodeError:
+                raise HTTPException(400, "the palette file is not text") from None
+        if len(pal) == 0:
+            raise HTTPException(400, "the palette file holds no colors")
+        return {"name": Path(name).stem, "hex": pal.hex}
+
+    return app
+
+
+def decode_example(image, work_size: int):
+    from ..image import resize, working_size
+
+    h, w = image.shape[:2]
+    return resize(image, *working_size(w, h, work_size))
+
+
+def _png(image) -> bytes:
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray((np.clip(image, 0, 1) * 255 + 0.5).astype("uint8")).save(buf, "PNG")
+    return buf.getvalue()
+
+
+def _number(text, name: str, kind, lo, hi):
+    """A form or query value as int/float within [lo, hi]; InputError in plain words otherwise."""
+    word = "a whole number" if kind is int else "a number"
+    try:
+        v = kind(text) if not isinstance(text, bool) else None
+    except (TypeError, ValueError):
+        v = None
+    if v is None or not (lo <= v <= hi) or v != v:
+        raise InputError(f"{name} must be {word} from {lo} to {hi}, got {str(text)[:40]!r}")
+    return v
+
+
+def _job_json(job, jobs: JobQueue) -> dict:
+    last = job.events[-1] if job.events else None
+    out = {
+        "job": job.id,
+        "kind": job.kind,
+        "state": job.state,
+        "position": jobs.position(job),
+        "error": job.error,
+        "progress": None if last is None else {k: v for k, v in last.items() if k != "mesh"},
+        "seconds": None
+        if job.started is None
+        else round((job.finished or time.monotonic()) - job.started, 2),
+    }
+    if job.state == "done":
+        if job.kind == "rank":
+            out["max_faces"] = job.result.max_faces()
+            out["candidates"] = job.result.n_candidates
+        else:
+            out["mesh"] = work.mesh_json(job.result)
+            out["loss"] = (job.result.meta.get("alps") or {}).get("loss")
+    return out
+
+
+# options the page may set: the registry's, less file paths and the device
+_HIDDEN = {"density", "weights", "device", "points"}
+
+
+def _page_options(method) -> list[dict]:
+    out = []
+    for o in method.options:
+        if o.dest in _HIDDEN or (o.type is str and not o.choices):
+            continue
+        kind = "bool" if o.action == "store_true" else "choice" if o.choices else o.type.__name__
+        out.append(
+            {
+                "dest": o.dest,
+                "flag": o.flag,
+                "kind": kind,
+                "default": o.default,
+                "help": o.help,
+                "choices": list(o.choices) if o.choices else None,
+            }
+        )
+    return out
+
+
+def _info(limits: Limits) -> dict:
+    from ..color.palette import builtin_palettes
+    from ..fabricate import KINDS
+    from ..image import EXAMPLES
+    from ..methods import METHODS
+
+    return {
+        "methods": [
+            {"name": m.name, "summary": m.summary, "options": _page_options(m)} for m in METHODS.values()
+        ],
+        "palettes": {name: p.hex for name, p in builtin_palettes().items()},
+        "examples": list(EXAMPLES),
+        "kinds": list(KINDS),
+        "limits": {
+            "max_upload_mb": limits.max_upload_bytes / 2**20,
+            "max_megapixels": limits.max_pixels / 1e6,
+            "max_faces": limits.max_faces,
+            "max_steps": limits.max_steps,
+            "work_size": limits.work_size,
+        },
+    }
+
+
+def _stylize_spec(body, limits: Limits) -> dict:
+    """Check a stylize request: a known method, its own options with the right types, within limits."""
+    from ..methods import get_method
+
+    if not isinstance(body, dict):
+        raise InputError('the request must be a JSON object such as {"method": "alps", "faces": 512}')
+    method = get_method(str(body.get("method", "delaunay")))
+    faces = _number(body.get("faces", 512), "faces", int, 2, limits.max_faces)
+    palette = body.get("palette")
+    if palette is not None and not isinstance(palette, str):
+        raise InputError("palette must be a name, a hex list '#rrggbb,...' or auto:K")
+    if isinstance(palette, str) and ("/" in palette or "\\" in palette or palette.strip().startswith(".")):
+        raise InputError("palette must be a built-in name, a hex list or auto:K (no files on the server)")
+    colors = body.get("colors")
+    if colors is not None and not isinstance(colors, str):
+        raise InputError("colors must be argmax, softmax or mean")
+    seed = _number(body.get("seed", 0), "seed", int, 0, 2**31 - 1)
+    given = body.get("options") or {}
+    if not isinstance(given, dict):
+        raise InputError("options must be a JSON object of the method's options")
+    allowed = {o["dest"]: o for o in _page_options(method)}
+    options = {}
+    for key, value in given.items():
+        if key not in allowed:
+            raise InputError(f"method {method.name} has no option {key!r} here")
+        o = allowed[key]
+        if o["kind"] == "bool":
+            if not isinstance(value, bool):
+                raise InputError(f"option {key} must be true or false")
+            options[key] = value
+        elif o["kind"] == "choice":
+            if value not in o["choices"]:
+                raise InputError(f"option {key} must be one of {', '.join(map(str, o['choices']))}")
+            options[key] = value
+        else:
+            hi = limits.max_steps if "steps" in key else 1e6
+            options[key] = _number(value, key, int if o["kind"] == "int" else float, 0, hi)
+    return {
+        "method": method.name,
+        "faces": faces,
+        "palette": palette,
+        "colors": colors,
+        "seed": seed,
+        "options": options,
+    }

@@ -1,0 +1,229 @@
+"""The web app in a real browser: Playwright (python) driving Debian's chromium against `lowpoly serve`.
+
+Set LOWPOLY_WEB_OUT=folder to keep the screenshots and the measured redraw times (docs/img/web-*.png and
+the figures in docs/benchmarks.md come from such a run)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import statistics
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("fastapi")
+sync_api = pytest.importorskip("playwright.sync_api")
+
+from lowpoly.export import load  # noqa: E402
+from tests.serve_helpers import photo_png, running_server  # noqa: E402
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None, reason="needs Debian's chromium (apt-get install -y chromium)"
+)
+OUT = os.environ.get("LOWPOLY_WEB_OUT")
+PAINT = (0.55, 0.08, 0.95, 0.45)  # the painted box, as fractions of the photo (the astronaut's flag and sky)
+
+
+@pytest.fixture(scope="module")
+def server():
+    with running_server() as (base, proc):
+        yield base
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(
+            executable_path=CHROMIUM,
+            headless=True,
+            args=[
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+            ],
+        )
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser, server):
+    ctx = browser.new_context(viewport={"width": 1360, "height": 860}, accept_downloads=True)
+    pg = ctx.new_page()
+    pg.set_default_timeout(60_000)
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(server + "/")
+    pg.wait_for_function("window.lowpoly.info !== null")
+    yield pg
+    ctx.close()
+    assert not errors, errors
+
+
+def shot(pg, tmp_path, name):
+    path = tmp_path / f"{name}.png"
+    pg.screenshot(path=str(path))
+    assert path.read_bytes().startswith(b"\x89PNG")
+    if OUT:
+        Path(OUT).mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, Path(OUT) / path.name)
+
+
+def set_range(pg, selector, value):
+    """Move a slider as a user does: set its value and fire the input event."""
+    pg.eval_on_selector(
+        selector,
+        "(el, v) => { el.value = v; el.dispatchEvent(new Event('input', {bubbles: true})); }",
+        str(value),
+    )
+
+
+def drawn(pg):
+    """Faces shown in the page's face count and triangles in the result SVG."""
+    shown = int(pg.inner_text("#face-count").split()[0])
+    return shown, pg.locator("#result polygon").count()
+
+
+def redraws(pg):
+    return pg.evaluate("window.lowpoly.redraws.length")
+
+
+def wait_redraw(pg, before):
+    pg.wait_for_function(f"window.lowpoly.redraws.length > {before} && !window.lowpoly.inflight")
+
+
+def vertices_in_box(pg, box):
+    """Distinct mesh vertices drawn inside `box` (fractions of the photo)."""
+    pts = pg.evaluate(
+        "() => Array.from(document.querySelectorAll('#result polygon')).flatMap(p => p.getAttribute('points').split(' '))"
+    )
+    xy = np.unique(np.array([[float(v) for v in p.split(",")] for p in pts]), axis=0)
+    x0, y0, x1, y1 = (b * 512 for b in box)
+    return int(((xy[:, 0] > x0) & (xy[:, 0] < x1) & (xy[:, 1] > y0) & (xy[:, 1] < y1)).sum())
+
+
+def use_example(pg, name="astronaut"):
+    pg.select_option("#example", name)
+    n = redraws(pg)
+    pg.click("#use-example")
+    wait_redraw(pg, n)
+
+
+def test_upload_then_slider_redraws_exact_face_counts(page, tmp_path):
+    use_example(page)
+    assert drawn(page) == (512, 512)
+    times = []
+    for faces in [1000 + 7 * i for i in range(15)] + [200, 2000, 1000]:
+        n = redraws(page)
+        set_range(page, "#faces", faces)
+        wait_redraw(page, n)
+        assert drawn(page) == (faces, faces)
+        assert page.inner_text("#faces-value") == str(faces)
+        times.append(page.evaluate("window.lowpoly.redraws.at(-1)"))
+    at_1000 = [t for t in times if 1000 <= t["faces"] < 1200]
+    median = statistics.median(t["total_ms"] for t in at_1000)
+    print(f"redraw at 512² ~1000 faces: median {median:.1f} ms over {len(at_1000)}")
+    if OUT:
+        Path(OUT, "redraws.json").write_text(json.dumps(times, indent=1))
+    assert median < 100, times  # the issue's bound for each redraw; the ≤ 50 ms goal is in docs/benchmarks.md
+    n = redraws(page)
+    set_range(page, "#contrast", 12)  # live contrast: same faces, new colors
+    wait_redraw(page, n)
+    assert drawn(page) == (1000, 1000)
+    shot(page, tmp_path, "web-thinning")
+
+
+def test_brush_puts_more_vertices_in_the_painted_area(page, tmp_path):
+    use_example(page)
+    n = redraws(page)
+    set_range(page, "#faces", 1000)
+    wait_redraw(page, n)
+    before = vertices_in_box(page, PAINT)
+    rank = page.evaluate("window.lowpoly.rankJob")
+    box = page.locator("#brush").bounding_box()
+    x0, y0, x1, y1 = PAINT
+    page.mouse.move(box["x"] + box["width"] * (x0 + 0.05), box["y"] + box["height"] * (y0 + 0.05))
+    page.mouse.down()
+    for y in np.linspace(y0 + 0.05, y1 - 0.05, 5):  # zigzag strokes across the box
+        for x in (x0 + 0.05, x1 - 0.05):
+            page.mouse.move(box["x"] + box["width"] * x, box["y"] + box["height"] * y, steps=8)
+    n = redraws(page)
+    page.mouse.up()
+    page.wait_for_function(f"window.lowpoly.rankJob !== '{rank}'")
+    wait_redraw(page, n)
+    after = vertices_in_box(page, PAINT)
+    assert drawn(page) == (1000, 1000)
+    print(f"vertices in the painted box at 1000 faces: {before} -> {after}")
+    assert after > 1.3 * before, (before, after)
+    shot(page, tmp_path, "web-brush")
+
+
+def upload_small(pg, tmp_path, size=128):
+    f = tmp_path / "small.png"
+    f.write_bytes(photo_png(size))
+    pg.set_input_files("#file", str(f))
+    pg.wait_for_function("window.lowpoly.photo !== null")
+
+
+def choose_alps(pg, faces, steps, refine):
+    pg.select_option("#method", "alps")
+    pg.select_option("#palette", "borkfest")
+    set_range(pg, "#faces", faces)
+    pg.fill("#opt-steps", str(steps))
+    pg.fill("#opt-refine_steps", str(refine))
+
+
+def test_alps_job_streams_progress_and_downloads_exact_faces(page, tmp_path):
+    upload_small(page, tmp_path, 96)
+    choose_alps(page, 40, 10, 5)
+    page.evaluate(
+        "window.seen = []; new MutationObserver(() => window.seen.push(document.querySelector('#job-state').textContent))"
+        ".observe(document.querySelector('#job-state'), {childList: true, characterData: true, subtree: true})"
+    )
+    page.click("#run")
+    page.wait_for_function(
+        "document.querySelector('#status').textContent.includes('faces in')", timeout=120_000
+    )
+    seen = page.evaluate("window.seen")
+    steps = [s for s in seen if s.startswith("step ")]
+    assert len(steps) >= 3, seen  # progress arrived while it ran (every 5 steps, with the mesh)
+    assert page.locator("#loss").inner_text().startswith("· loss")
+    assert drawn(page) == (40, 40)
+    shot(page, tmp_path, "web-alps")
+    with page.expect_download() as dl:
+        page.click("#dl-svg")
+    path = tmp_path / "alps.svg"
+    dl.value.save_as(path)
+    m = load(path)
+    assert m.n_faces == 40 and m.is_valid()
+    with page.expect_download() as dl:
+        page.select_option("#kind", "mosaic")
+        page.click("#dl-kind")
+    assert dl.value.suggested_filename.endswith(".zip")
+
+
+def test_bad_upload_shows_the_error(page, tmp_path):
+    f = tmp_path / "notes.png"
+    f.write_text("this is not a picture\n" * 10)
+    page.set_input_files("#file", str(f))
+    page.wait_for_selector("#error:not([hidden])")
+    assert "text file" in page.inner_text("#error")
+
+
+def test_cancel_stops_the_job(page, tmp_path):
+    upload_small(page, tmp_path, 96)
+    choose_alps(page, 30, 2000, 0)
+    page.click("#run")
+    page.wait_for_function("document.querySelector('#job-state').textContent.startsWith('step ')")
+    job = page.evaluate("window.lowpoly.running")
+    page.click("#cancel")
+    page.wait_for_function("document.querySelector('#status').textContent.includes('cancelled')")
+    st = page.evaluate(f"fetch('/api/jobs/{job}').then(r => r.json())")
+    assert st["state"] == "cancelled" and st["progress"]["step"] < 2000
+    assert not page.is_disabled("#run")
