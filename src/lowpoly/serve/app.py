@@ -95,8 +95,20 @@ def create_app(limits: Limits | None = None) -> FastAPI:
     limits = limits or Limits()
     jobs = JobQueue(limits.workers, limits.queue, limits.job_seconds, limits.keep_seconds)
 
+    warm = threading.Event()
+
+    def warm_up():
+        try:
+            work.warm_up()
+        finally:
+            warm.set()
+
     @contextlib.asynccontextmanager
     async def lifespan(app):
+        if limits.warm_up:
+            threading.Thread(target=warm_up, daemon=True, name="lowpoly-warm-up").start()
+        else:
+            warm.set()
         yield
         jobs.close()
 
@@ -181,7 +193,7 @@ def create_app(limits: Limits | None = None) -> FastAPI:
 
     @app.get("/api/info")
     def info():
-        return _info(limits)
+        return {**_info(limits), "warm": warm.is_set()}
 
     # -- photos -------------------------------------------------------------------------------------------
     @app.post("/api/photos")

@@ -25,3 +25,4 @@ class Limits:
     max_faces: int = 20000
     max_steps: int = 2000  # alps steps (and refine steps) per job
     max_palette_bytes: int = 64 * 1024
+    warm_up: bool = True  # compile the kernels in the background at start (`lowpoly.serve.work.warm_up`)

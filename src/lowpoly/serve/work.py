@@ -88,6 +88,17 @@ class Photos:
             del self._items[pid]
 
 
+def warm_up() -> None:
+    """Import and compile what the first jobs need (torch, the numba kernels) on a tiny image, so the first
+    alps job of a fresh server takes seconds, not half a minute."""
+    from ..pipeline import stylize
+    from ..thinning import rank
+
+    img = np.random.default_rng(0).random((32, 32, 3)).astype(np.float32)
+    rank(img, n_superpixels=30)
+    stylize(img, method="alps", faces=20, palette="borkfest", steps=2, refine_steps=1, size=None)
+
+
 # -- thinning: rank once, then any face count --------------------------------------------------------------
 def rank_photo(photo: Photo, n_superpixels: int = 3000, criterion: str = "increment", weights=None):
     """The thinning ranking of a photo (the `thinning` method's first half), with the brush's weight map
