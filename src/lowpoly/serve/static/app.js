@@ -106,7 +106,7 @@ function methodChanged() {
   const thinning = name === "thinning";
   $("thinning-panel").hidden = !thinning;
   $("job-panel").hidden = thinning;
-  $("brush").style.pointerEvents = thinning ? "auto" : "none";
+  $("brush").hidden = !thinning;  // the detail brush shapes the thinning ranking only
   const box = $("options");
   box.innerHTML = "";
   if (!thinning) {
@@ -285,7 +285,8 @@ function drawMesh(m) {
   }
   const svg = $("result");
   svg.setAttribute("viewBox", `0 0 ${m.width} ${m.height}`);
-  svg.setAttribute("stroke-width", "0.6");
+  // about one screen pixel, whatever the photo's size
+  svg.setAttribute("stroke-width", String(m.width / (svg.clientWidth || m.width)));
   svg.setAttribute("stroke-linejoin", "round");
   svg.innerHTML = parts.join("");
   $("face-count").textContent = `${m.faces} faces`;
@@ -343,6 +344,7 @@ async function runJob() {
     method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body),
   });
   S.running = job.job;
+  $("timing").textContent = "";
   $("run").disabled = true;
   $("cancel").disabled = false;
   $("progress").value = 0;
@@ -352,6 +354,7 @@ async function runJob() {
     $("face-count").textContent = `${e.faces} faces`;
     $("loss").textContent = e.loss != null ? `· loss ${e.loss.toPrecision(4)}` : "";
     $("job-state").textContent = `step ${e.step} of ${e.steps}`;
+    status(`${body.method}: step ${e.step} of ${e.steps}, ${e.faces} faces`);
     if (e.mesh) drawMesh(e.mesh);
   });
   S.running = null;
