@@ -13,9 +13,7 @@ import os
 import shutil
 import statistics
 import sys
-import threading
 import time
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -155,20 +153,9 @@ def server_share(repeat: int) -> str:
 def load_test(base: str, proc) -> str:
     sys.path.insert(0, str(REPO))
     from tests.serve_helpers import peak_rss_mb, photo_png
-    from tests.test_serve_load import CLIENTS, one_client
+    from tests.test_serve_load import CLIENTS, run_clients
 
-    png = photo_png(128)
-    results: list = [None] * CLIENTS
-    threads = [threading.Thread(target=one_client, args=(base, png, results, i)) for i in range(CLIENTS)]
-    t0 = time.monotonic()
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(300)
-    wall = time.monotonic() - t0
-    answers = [a for r in results if r for a in r]
-    codes = Counter(code for code, _ in answers)
-    meshes = sum(1 for r in results if r and len(r) == 3 and r[-1][0] == 200)
+    _, answers, codes, meshes, wall = run_clients(base, photo_png(128), timeout=300)
     return table(
         ["clients", "requests", "wall s", "200", "202", "503", "other", "got a mesh", "peak RSS MiB"],
         [

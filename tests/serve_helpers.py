@@ -26,8 +26,9 @@ def free_port() -> int:
 
 
 @contextmanager
-def running_server(*args: str, timeout: float = 180.0):
-    """`python -m lowpoly serve` on 127.0.0.1 (only), yielding (base_url, process); stopped afterwards."""
+def running_server(*args: str, timeout: float = 180.0, warm: bool = True):
+    """`python -m lowpoly serve` on 127.0.0.1 (only), yielding (base_url, process); stopped afterwards.
+    With `warm`, wait until it has compiled its kernels (so timings measure the app, not the JIT)."""
     port = free_port()
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen(
@@ -42,9 +43,9 @@ def running_server(*args: str, timeout: float = 180.0):
         while True:
             if proc.poll() is not None:
                 raise RuntimeError(f"lowpoly serve exited: {proc.stderr.read().decode()[-2000:]}")
-            try:  # serving, and done compiling its kernels (so timings measure the app, not the JIT)
+            try:
                 r = httpx.get(f"{base}/api/info", timeout=2)
-                if r.status_code == 200 and r.json()["warm"]:
+                if r.status_code == 200 and (r.json()["warm"] or not warm):
                     break
             except httpx.TransportError:
                 pass

@@ -20,7 +20,7 @@ CLIENTS = 50
 
 @pytest.fixture(scope="module")
 def server():
-    with running_server() as (base, proc):
+    with running_server(warm=False) as (base, proc):  # the warm-up (torch, kernels) runs during the test
         yield base, proc
 
 
@@ -59,22 +59,28 @@ def one_client(base: str, png: bytes, out: list, i: int) -> None:
             out[i] = answers
 
 
-def test_fifty_concurrent_clients_are_all_answered(server):
-    base, proc = server
-    png = photo_png(128)
-    results: list = [None] * CLIENTS
-    threads = [threading.Thread(target=one_client, args=(base, png, results, i)) for i in range(CLIENTS)]
+def run_clients(base: str, png: bytes, n: int = CLIENTS, timeout: float = 180):
+    """`n` clients at once; (each client's answers or None if it did not finish, answers, status counts,
+    clients that got a mesh, wall seconds)."""
+    results: list = [None] * n
+    threads = [threading.Thread(target=one_client, args=(base, png, results, i)) for i in range(n)]
     t0 = time.monotonic()
     for t in threads:
         t.start()
     for t in threads:
-        t.join(180)
+        t.join(timeout)
     wall = time.monotonic() - t0
-    assert all(r is not None for r in results), "a client did not finish"
-    answers = [a for r in results for a in r]
-    codes = Counter(code for code, _ in answers)
-    peak = peak_rss_mb(proc.pid)
+    answers = [a for r in results if r for a in r]
     meshes = sum(1 for r in results if r and r[-1][0] == 200 and len(r) == 3)
+    return results, answers, Counter(code for code, _ in answers), meshes, wall
+
+
+def test_fifty_concurrent_clients_are_all_answered(server):
+    base, proc = server
+    png = photo_png(128)
+    results, answers, codes, meshes, wall = run_clients(base, png)
+    assert all(r is not None for r in results), "a client did not finish"
+    peak = peak_rss_mb(proc.pid)
     print(
         f"{CLIENTS} clients, {len(answers)} requests in {wall:.1f} s: {dict(codes)}; {meshes} got a mesh; "
         f"server peak RSS {peak:.0f} MiB"
