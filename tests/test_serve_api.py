@@ -15,12 +15,14 @@ pytest.importorskip("fastapi")
 from fastapi.testclient import TestClient  # noqa: E402
 
 from lowpoly.export import load  # noqa: E402
-from lowpoly.serve import create_app, is_loopback  # noqa: E402
+from lowpoly.serve import LOOPBACK_NAMES, create_app, is_loopback  # noqa: E402
+from lowpoly.serve.jobs import JobQueue  # noqa: E402
 from lowpoly.serve.limits import Limits  # noqa: E402
 from lowpoly.serve.uploads import UploadError, check_header, display_name, sniff  # noqa: E402
 from tests.serve_helpers import photo_png, png_header  # noqa: E402
 
 LIMITS = Limits(max_upload_bytes=1024 * 1024, workers=1, queue=2, job_seconds=60)
+QUIET = {"warm_up": False}  # the apps made for one test only skip the background warm-up
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +112,7 @@ def test_alps_job_reports_progress_and_ends_with_exact_faces(client, photo):
 
 
 def test_queue_full_is_503_with_a_message_and_cancel_frees_it(photo):
-    limits = Limits(workers=1, queue=1, job_seconds=60)
+    limits = Limits(workers=1, queue=1, job_seconds=60, **QUIET)
     with TestClient(create_app(limits)) as c:
         pid = c.post("/api/photos", files={"file": ("a.png", photo_png(64), "image/png")}).json()["photo"]
         body = {"method": "alps", "faces": 20, "options": {"steps": 2000}}
@@ -128,7 +130,7 @@ def test_queue_full_is_503_with_a_message_and_cancel_frees_it(photo):
 
 
 def test_time_limit_stops_a_job(photo):
-    with TestClient(create_app(Limits(job_seconds=0.5))) as c:
+    with TestClient(create_app(Limits(job_seconds=0.5, **QUIET))) as c:
         pid = c.post("/api/photos", files={"file": ("a.png", photo_png(64), "image/png")}).json()["photo"]
         job = c.post(
             f"/api/photos/{pid}/stylize", json={"method": "alps", "faces": 20, "options": {"steps": 2000}}
@@ -138,7 +140,7 @@ def test_time_limit_stops_a_job(photo):
 
 
 def test_photos_and_results_expire():
-    with TestClient(create_app(Limits(keep_seconds=0.2))) as c:
+    with TestClient(create_app(Limits(keep_seconds=0.2, **QUIET))) as c:
         pid = c.post("/api/photos", data={"example": "camera"}).json()["photo"]
         assert c.get(f"/api/photos/{pid}/image.png").status_code == 200
         time.sleep(0.4)
@@ -217,6 +219,8 @@ def test_path_like_names_never_become_paths(client, ranking, photo):
         (b"[1, 2]", "JSON object"),
         (b'{"faces": "many"}', "faces must be a whole number"),
         (b'{"faces": 1e9}', "faces must be"),
+        (b'{"faces": 512.5}', "faces must be"),
+        (b'{"faces": 1e999}', "faces must be"),
         (b'{"method": "nope"}', "unknown method"),
         (b'{"method": "alps", "options": {"steps": 10000000}}', "steps must be"),
         (b'{"method": "alps", "options": {"symmetry": "yes"}}', "true or false"),
@@ -263,6 +267,23 @@ def test_cut_off_upload_is_400(client):
 def test_any_bytes_are_answered_with_an_image_or_a_4xx(client, data):
     r = client.post("/api/photos", files={"file": ("x.png", data, "image/png")})
     assert r.status_code == 200 or (400 <= r.status_code < 500 and r.json()["error"])
+
+
+def test_loopback_server_refuses_other_host_names():
+    with TestClient(create_app(Limits(**QUIET), LOOPBACK_NAMES), base_url="http://127.0.0.1:8000") as c:
+        assert c.get("/api/info").status_code == 200
+        assert c.get("/api/info", headers={"host": "attacker.example"}).status_code == 400
+
+
+def test_finished_jobs_are_bounded():
+    q = JobQueue(workers=1, queue=4, job_seconds=10, keep_seconds=60, keep=3)
+    jobs = []
+    for i in range(6):
+        jobs.append(q.submit("n", lambda job, i=i: i))
+        assert jobs[-1].wait(5)
+    q.submit("n", lambda job: 0).wait(5)  # a submit drops the least recently used beyond `keep`
+    assert [q.get(j.id) is not None for j in jobs] == [False, False, False, True, True, True]
+    q.close()
 
 
 def test_sniff_and_loopback():

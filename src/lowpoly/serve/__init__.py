@@ -12,12 +12,14 @@ import sys
 
 from .limits import Limits
 
+LOOPBACK_NAMES = ["127.0.0.1", "localhost", "::1", "[::1]"]
 
-def create_app(limits: Limits | None = None):
+
+def create_app(limits: Limits | None = None, hosts: list[str] | None = None):
     """The FastAPI app (see `lowpoly.serve.app`)."""
     from .app import create_app as _create
 
-    return _create(limits)
+    return _create(limits, hosts)
 
 
 def is_loopback(host: str) -> bool:
@@ -46,7 +48,8 @@ def serve(
         "(Ctrl+C stops)",
         file=sys.stderr,
     )
-    uvicorn.run(create_app(limits), host=host, port=port, log_level="warning" if quiet else "info")
+    hosts = LOOPBACK_NAMES if is_loopback(host) else None
+    uvicorn.run(create_app(limits, hosts), host=host, port=port, log_level="warning" if quiet else "info")
 
 
-__all__ = ["Limits", "create_app", "serve", "is_loopback"]
+__all__ = ["LOOPBACK_NAMES", "Limits", "create_app", "serve", "is_loopback"]

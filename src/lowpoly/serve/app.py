@@ -90,10 +90,12 @@ def _error(status: int, message: str, **headers) -> JSONResponse:
     return JSONResponse({"error": message}, status_code=status, headers=headers or None)
 
 
-def create_app(limits: Limits | None = None) -> FastAPI:
-    """The web app with its own photo store and job queue (`limits` bounds them all)."""
+def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> FastAPI:
+    """The web app with its own photo store and job queue (`limits` bounds them all). `hosts`: the Host
+    header values accepted (`lowpoly serve` on a loopback address accepts only loopback names, so a web
+    page elsewhere cannot reach it through DNS rebinding); None accepts any."""
     limits = limits or Limits()
-    jobs = JobQueue(limits.workers, limits.queue, limits.job_seconds, limits.keep_seconds)
+    jobs = JobQueue(limits.workers, limits.queue, limits.job_seconds, limits.keep_seconds, limits.max_results)
 
     warm = threading.Event()
 
@@ -105,15 +107,22 @@ def create_app(limits: Limits | None = None) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
+        warmer = threading.Thread(target=warm_up, daemon=True, name="lowpoly-warm-up")
         if limits.warm_up:
-            threading.Thread(target=warm_up, daemon=True, name="lowpoly-warm-up").start()
+            warmer.start()
         else:
             warm.set()
         yield
-        jobs.close()
+        await run_in_threadpool(jobs.close)
+        if warmer.is_alive():
+            await run_in_threadpool(warmer.join, 60)
 
     app = FastAPI(title="lowpoly", docs_url=None, redoc_url=None, openapi_url=None, lifespan=lifespan)
     app.add_middleware(_BodyLimit, max_bytes=limits.max_upload_bytes)
+    if hosts is not None:
+        from starlette.middleware.trustedhost import TrustedHostMiddleware
+
+        app.add_middleware(TrustedHostMiddleware, allowed_hosts=hosts)
     photos = work.Photos(limits.max_photos, limits.keep_seconds)
     heavy = threading.BoundedSemaphore(limits.decoders)  # decoding uploads, building zips
     app.state.limits, app.state.jobs, app.state.photos = limits, jobs, photos
@@ -390,7 +399,9 @@ def _number(text, name: str, kind, lo, hi):
     word = "a whole number" if kind is int else "a number"
     try:
         v = kind(text) if not isinstance(text, bool) else None
-    except (TypeError, ValueError):
+        if kind is int and isinstance(text, float) and not text.is_integer():
+            v = None
+    except (TypeError, ValueError, OverflowError):
         v = None
     if v is None or not (lo <= v <= hi) or v != v:
         raise InputError(f"{name} must be {word} from {lo} to {hi}, got {str(text)[:40]!r}")

@@ -115,8 +115,8 @@ class Job:
 
 
 class JobQueue:
-    def __init__(self, workers: int, queue: int, job_seconds: float, keep_seconds: float):
-        self.workers, self.capacity = workers, queue
+    def __init__(self, workers: int, queue: int, job_seconds: float, keep_seconds: float, keep: int = 128):
+        self.workers, self.capacity, self.keep = workers, queue, keep
         self.job_seconds, self.keep_seconds = job_seconds, keep_seconds
         self._jobs: dict[str, Job] = {}
         self._waiting: deque[Job] = deque()
@@ -170,18 +170,23 @@ class JobQueue:
         with self._cond:
             return {"running": self._running, "waiting": len(self._waiting), "jobs": len(self._jobs)}
 
-    def close(self) -> None:
+    def close(self, timeout: float = 30.0) -> None:
+        """Cancel every job and wait for the workers to stop (a running alps job stops at its next step),
+        so no thread is inside torch or numba when the interpreter exits."""
         with self._cond:
             self._closed = True
-            for job in self._waiting:
+            for job in self._jobs.values():
                 job.cancel()
             self._cond.notify_all()
+        for t in self._threads:
+            t.join(timeout)
 
     def _expire(self) -> None:
         now = time.monotonic()
-        for jid, job in list(self._jobs.items()):
-            if job.state in FINISHED and now - job.touched > self.keep_seconds:
-                del self._jobs[jid]
+        done = sorted((j for j in self._jobs.values() if j.state in FINISHED), key=lambda j: j.touched)
+        for i, job in enumerate(done):
+            if now - job.touched > self.keep_seconds or i < len(done) - self.keep:
+                del self._jobs[job.id]
 
     def _work(self) -> None:
         while True:

@@ -21,6 +21,7 @@ class Limits:
     job_seconds: float = 300.0  # a running job past this is stopped (checked at every alps step)
     keep_seconds: float = 1800.0  # photos and finished jobs are dropped this long after their last use
     max_photos: int = 64  # the oldest photo is dropped beyond this
+    max_results: int = 128  # finished jobs kept (a ranking holds a few MB); the least recently used go first
     decoders: int = 2  # uploads decoded at once (a decoded photo is large; the rest wait or get 503)
     max_faces: int = 20000
     max_steps: int = 2000  # alps steps (and refine steps) per job

@@ -132,10 +132,13 @@ def stylize_job(job, photo: Photo, method: str, faces: int, palette, colors, see
     """Run `lowpoly.stylize` on the photo, reporting every step (alps) and honouring cancel and the time
     limit through its callback."""
     from ..color.faces import face_colors
+    from ..methods import get_method
     from ..pipeline import stylize
 
     pal = photo.palette(palette, seed)
-    total = int(options.get("steps", 250)) + int(options.get("refine_steps", 100))
+    hard = (colors or ("argmax" if pal is not None else "mean")) == "argmax"  # alps refines argmax only
+    given = {o.dest: o.default for o in get_method(method).options} | options
+    total = int(given.get("steps") or 0) + (int(given.get("refine_steps") or 0) if hard else 0)
 
     def on_step(step, mesh):
         job.check()
