@@ -293,3 +293,18 @@ def test_sniff_and_loopback():
         sniff(b"<svg></svg>")
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
     assert not is_loopback("0.0.0.0")
+
+
+def test_cli_refuses_a_bad_or_busy_port_in_one_line(capsys):
+    import socket
+
+    from lowpoly.cli import main
+
+    assert main(["serve", "--port", "70000"]) == 2
+    assert "--port must be from 1 to 65535" in capsys.readouterr().err
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        assert main(["serve", "--port", str(s.getsockname()[1])]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("lowpoly: error: cannot listen on 127.0.0.1:") and err.count("\n") == 1
