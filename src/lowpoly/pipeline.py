@@ -39,7 +39,6 @@ def stylize(
     stat: str | None = None,
     progress: bool = False,
     palette_match: bool = True,
-    callback=None,
     **options,
 ) -> Mesh:
     """Turn an image into a low-poly Mesh.
@@ -67,13 +66,11 @@ def stylize(
         Map the image's lightness range onto the palette's before matching colors (`Palette.matched`), so
         a palette unrelated to the image's hues still shows its light and dark areas; False: plain nearest
         Oklab color.
-    callback : callable, optional
-        ``callback(step, mesh)`` after every optimization step, for methods that take steps (``alps``): the
-        current uncolored mesh at working resolution, its guidance loss in ``mesh.meta["loss"]``; raising
-        an exception there stops the run (the web app's cancel button).
     **options
         Method-specific parameters (see `lowpoly stylize --help`).
     """
+    # ``callback(step, mesh)`` for methods that take steps (alps; the web app's progress and cancel)
+    callback = options.pop("callback", None)
     seed = check_seed(seed)
     m = get_method(method)
     img = load_image(image)
@@ -100,8 +97,6 @@ def stylize(
     if unknown:
         raise InputError(f"method {method!r} has no option(s) {', '.join(sorted(unknown))}")
     rng = np.random.default_rng(seed)
-    if callback is not None:
-        options["callback"] = callback
     mesh = m.run(
         work,
         faces,
@@ -111,6 +106,7 @@ def stylize(
         progress=progress,
         stat=stat or m.default_stat,
         **options,
+        **({} if callback is None else {"callback": callback}),
     )
     if (wk, hk) != (w0, h0):
         mesh = mesh.scaled(w0, h0)
@@ -124,7 +120,7 @@ def stylize(
         colors=colors,
         seed=seed,
         size=size,
-        options={k: v for k, v in options.items() if v is not None and k != "callback"},
+        options={k: v for k, v in options.items() if v is not None},
         version=__version__,
     )
     return mesh
