@@ -287,15 +287,18 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
         async def stream():
             seq, last = -1, None
             while True:
+                ended = job.state in FINISHED  # read first: every event of a finished job is in by then
                 for e in job.events_after(seq):
                     seq = e["seq"]
                     yield f"event: progress\ndata: {json.dumps(e)}\n\n"
                 status = _job_json(job, jobs)
+                if status["state"] in FINISHED and not ended:
+                    continue  # it finished meanwhile: send its last events before saying so
                 key = (status["state"], status["position"])
                 if key != last:
                     last = key
                     yield f"event: state\ndata: {json.dumps(status)}\n\n"
-                if job.state in FINISHED or await request.is_disconnected():
+                if ended or await request.is_disconnected():
                     return
                 await asyncio.sleep(0.1)
 
