@@ -199,14 +199,18 @@ def test_text_named_png_is_415(client):
     assert "header is broken" in refused(r, 415)
 
 
-def test_path_like_names_never_become_paths(client, ranking, photo):
+def test_path_like_names_never_become_paths(client, ranking, photo, tmp_path):
     assert display_name("C:\\Users\\me\\..\\cat.jpg") == "cat.jpg"
     assert display_name("\x00\x01") == "upload"
     job, _ = ranking
     refused(client.post("/api/photos", data={"example": "../../etc/passwd"}), 400)
     refused(client.get(f"/api/jobs/{job}/download/..%2F..%2Fetc"), 404)
     refused(client.get("/api/photos/..%2F..%2Fetc/image.png"), 404)
-    refused(client.get(f"/api/jobs/{job}/mesh", params={"palette": "/etc/passwd.gpl"}), 400)
+    gpl = tmp_path / "real.gpl"  # a palette file that exists on the server is still not read
+    gpl.write_text("GIMP Palette\n0 0 0 black\n255 255 255 white\n")
+    assert "no files on the server" in refused(
+        client.get(f"/api/jobs/{job}/mesh", params={"palette": str(gpl)}), 400
+    )
     r = client.post(f"/api/photos/{photo['photo']}/stylize", json={"palette": "../palettes/x.gpl"})
     assert "no files on the server" in refused(r, 400)
     assert client.get("/static/../../serve/app.py").status_code == 404

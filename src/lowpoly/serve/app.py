@@ -262,12 +262,55 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
         except (ValueError, UnicodeDecodeError):
             raise HTTPException(400, "the request body is not valid JSON") from None
         spec = _stylize_spec(body, limits)
+        if spec.pop("use_plan"):
+            spec["plan"] = {"subject": photo.subject, "detail": spec.pop("detail")}
+        else:
+            spec.pop("detail")
         job = jobs.submit(
             spec["method"],
             lambda job: work.stylize_job(job, photo, **spec),
             meta={"photo": photo.id, "faces": spec["faces"]},
         )
         return _job_json(job, jobs)
+
+    @app.post("/api/photos/{photo_id}/plan", status_code=202)
+    async def plan(photo_id: str, request: Request):
+        photo = photo_of(photo_id)
+        if not _has_plan():
+            raise HTTPException(404, "this lowpoly has no color plan (lowpoly.plan)")
+        form = await form_of(request)
+        palette = _palette_spec(form.get("palette"))
+        detail = _number(form.get("detail", "0.5"), "detail", float, 0, 1)
+        faces = _number(form.get("faces", "512"), "faces", int, 2, limits.max_faces)
+        got = await file_bytes(form, "subject")
+        if got is not None:
+            img = await run_in_threadpool(with_heavy, decode, got[0], limits.max_pixels, limits.work_size)
+            photo.subject = img.mean(axis=2)
+        elif form.get("clear") == "1":
+            photo.subject = None
+        subject = photo.subject
+        job = jobs.submit(
+            "plan",
+            lambda job: work.plan_photo(photo, palette, subject, detail, faces),
+            meta={"photo": photo.id},
+        )
+        return _job_json(job, jobs)
+
+    @app.get("/api/jobs/{job_id}/plan.png")
+    def plan_png(job_id: str):
+        job = job_of(job_id)
+        if job.kind != "plan":
+            raise HTTPException(404, "this job is not a color plan")
+        return Response(_png(finished(job).rgb), media_type="image/png")
+
+    @app.get("/api/jobs/{job_id}/subject.png")
+    def subject_png(job_id: str):
+        job = job_of(job_id)
+        if job.kind != "plan":
+            raise HTTPException(404, "this job is not a color plan")
+        return Response(
+            _png(finished(job).subject.astype("float32")[:, :, None].repeat(3, 2)), media_type="image/png"
+        )
 
     # -- jobs ---------------------------------------------------------------------------------------------
     @app.get("/api/jobs/{job_id}")
@@ -313,7 +356,8 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
         photo = photo_of(job.meta["photo"])
         faces = _number(params.get("faces", "512"), "faces", int, 2, limits.max_faces)
         contrast = _number(params.get("contrast", "0"), "contrast", float, 0, 100)
-        return work.thinning_mesh(result, photo, faces, contrast, params.get("palette"), params.get("colors"))
+        palette = _palette_spec(params.get("palette"))
+        return work.thinning_mesh(result, photo, faces, contrast, palette, params.get("colors"))
 
     @app.get("/api/jobs/{job_id}/mesh")
     def mesh(job_id: str, request: Request):
@@ -457,6 +501,13 @@ def _page_options(method) -> list[dict]:
     return out
 
 
+def _has_plan() -> bool:
+    """Whether this lowpoly has the color plan (`lowpoly.plan`): the page shows the subject brush then."""
+    import importlib.util
+
+    return importlib.util.find_spec("lowpoly.plan") is not None
+
+
 def _info(limits: Limits) -> dict:
     from ..color.palette import builtin_palettes
     from ..fabricate import KINDS
@@ -470,6 +521,7 @@ def _info(limits: Limits) -> dict:
         "palettes": {name: p.hex for name, p in builtin_palettes().items()},
         "examples": list(EXAMPLES),
         "kinds": list(KINDS),
+        "plan": _has_plan(),
         "limits": {
             "max_upload_mb": limits.max_upload_bytes / 2**20,
             "max_megapixels": limits.max_pixels / 1e6,
@@ -480,6 +532,17 @@ def _info(limits: Limits) -> dict:
     }
 
 
+def _palette_spec(palette):
+    """A palette as the user may give it here: a built-in name, a hex list or auto:K, never a file path."""
+    if palette in (None, ""):
+        return None
+    if not isinstance(palette, str):
+        raise InputError("palette must be a name, a hex list '#rrggbb,...' or auto:K")
+    if "/" in palette or "\\" in palette or palette.strip().startswith("."):
+        raise InputError("palette must be a built-in name, a hex list or auto:K (no files on the server)")
+    return palette
+
+
 def _stylize_spec(body, limits: Limits) -> dict:
     """Check a stylize request: a known method, its own options with the right types, within limits."""
     from ..methods import get_method
@@ -488,11 +551,7 @@ def _stylize_spec(body, limits: Limits) -> dict:
         raise InputError('the request must be a JSON object such as {"method": "alps", "faces": 512}')
     method = get_method(str(body.get("method", "delaunay")))
     faces = _number(body.get("faces", 512), "faces", int, 2, limits.max_faces)
-    palette = body.get("palette")
-    if palette is not None and not isinstance(palette, str):
-        raise InputError("palette must be a name, a hex list '#rrggbb,...' or auto:K")
-    if isinstance(palette, str) and ("/" in palette or "\\" in palette or palette.strip().startswith(".")):
-        raise InputError("palette must be a built-in name, a hex list or auto:K (no files on the server)")
+    palette = _palette_spec(body.get("palette"))
     colors = body.get("colors")
     if colors is not None and not isinstance(colors, str):
         raise InputError("colors must be argmax, softmax or mean")
@@ -517,7 +576,15 @@ def _stylize_spec(body, limits: Limits) -> dict:
         else:
             hi = limits.max_steps if "steps" in key else 1e6
             options[key] = _number(value, key, int if o["kind"] == "int" else float, 0, hi)
+    use_plan = body.get("subject", False)
+    if not isinstance(use_plan, bool):
+        raise InputError("subject must be true (use the painted subject) or false")
+    if use_plan and not _has_plan():
+        raise InputError("this lowpoly has no color plan (lowpoly.plan) for the subject brush")
+    detail = _number(body.get("detail", 0.5), "detail", float, 0, 1)
     return {
+        "use_plan": use_plan,
+        "detail": detail,
         "method": method.name,
         "faces": faces,
         "palette": palette,
