@@ -472,6 +472,8 @@ def _job_json(job, jobs: JobQueue) -> dict:
         if job.kind == "rank":
             out["max_faces"] = job.result.max_faces()
             out["candidates"] = job.result.n_candidates
+        elif job.kind == "plan":
+            out["subject_share"] = round(float(job.result.subject.mean()), 4)
         else:
             out["mesh"] = work.mesh_json(job.result)
             out["loss"] = (job.result.meta.get("alps") or {}).get("loss")
@@ -485,9 +487,14 @@ _HIDDEN = {"density", "weights", "device", "points"}
 def _page_options(method) -> list[dict]:
     out = []
     for o in method.options:
-        if o.dest in _HIDDEN or (o.type is str and not o.choices):
+        if o.action in ("store_true", "store_false"):
+            kind = "bool"
+        elif o.dest in _HIDDEN or o.type not in (int, float, str) or (o.type is str and not o.choices):
+            continue  # file paths, the device, and values the page has no control for
+        else:
+            kind = "choice" if o.choices else o.type.__name__
+        if o.dest in _HIDDEN:
             continue
-        kind = "bool" if o.action == "store_true" else "choice" if o.choices else o.type.__name__
         out.append(
             {
                 "dest": o.dest,
