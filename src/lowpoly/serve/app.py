@@ -262,55 +262,12 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
         except (ValueError, UnicodeDecodeError):
             raise HTTPException(400, "the request body is not valid JSON") from None
         spec = _stylize_spec(body, limits)
-        if spec.pop("use_plan"):
-            spec["plan"] = {"subject": photo.subject, "detail": spec.pop("detail")}
-        else:
-            spec.pop("detail")
         job = jobs.submit(
             spec["method"],
             lambda job: work.stylize_job(job, photo, **spec),
             meta={"photo": photo.id, "faces": spec["faces"]},
         )
         return _job_json(job, jobs)
-
-    @app.post("/api/photos/{photo_id}/plan", status_code=202)
-    async def plan(photo_id: str, request: Request):
-        photo = photo_of(photo_id)
-        if not _has_plan():
-            raise HTTPException(404, "this lowpoly has no color plan (lowpoly.plan)")
-        form = await form_of(request)
-        palette = _palette_spec(form.get("palette"))
-        detail = _number(form.get("detail", "0.5"), "detail", float, 0, 1)
-        faces = _number(form.get("faces", "512"), "faces", int, 2, limits.max_faces)
-        got = await file_bytes(form, "subject")
-        if got is not None:
-            img = await run_in_threadpool(with_heavy, decode, got[0], limits.max_pixels, limits.work_size)
-            photo.subject = img.mean(axis=2)
-        elif form.get("clear") == "1":
-            photo.subject = None
-        subject = photo.subject
-        job = jobs.submit(
-            "plan",
-            lambda job: work.plan_photo(photo, palette, subject, detail, faces),
-            meta={"photo": photo.id},
-        )
-        return _job_json(job, jobs)
-
-    @app.get("/api/jobs/{job_id}/plan.png")
-    def plan_png(job_id: str):
-        job = job_of(job_id)
-        if job.kind != "plan":
-            raise HTTPException(404, "this job is not a color plan")
-        return Response(_png(finished(job).rgb), media_type="image/png")
-
-    @app.get("/api/jobs/{job_id}/subject.png")
-    def subject_png(job_id: str):
-        job = job_of(job_id)
-        if job.kind != "plan":
-            raise HTTPException(404, "this job is not a color plan")
-        return Response(
-            _png(finished(job).subject.astype("float32")[:, :, None].repeat(3, 2)), media_type="image/png"
-        )
 
     # -- jobs ---------------------------------------------------------------------------------------------
     @app.get("/api/jobs/{job_id}")
@@ -472,8 +429,6 @@ def _job_json(job, jobs: JobQueue) -> dict:
         if job.kind == "rank":
             out["max_faces"] = job.result.max_faces()
             out["candidates"] = job.result.n_candidates
-        elif job.kind == "plan":
-            out["subject_share"] = round(float(job.result.subject.mean()), 4)
         else:
             out["mesh"] = work.mesh_json(job.result)
             out["loss"] = (job.result.meta.get("alps") or {}).get("loss")
@@ -508,13 +463,6 @@ def _page_options(method) -> list[dict]:
     return out
 
 
-def _has_plan() -> bool:
-    """Whether this lowpoly has the color plan (`lowpoly.plan`): the page shows the subject brush then."""
-    import importlib.util
-
-    return importlib.util.find_spec("lowpoly.plan") is not None
-
-
 def _info(limits: Limits) -> dict:
     from ..color.palette import builtin_palettes
     from ..fabricate import KINDS
@@ -528,7 +476,6 @@ def _info(limits: Limits) -> dict:
         "palettes": {name: p.hex for name, p in builtin_palettes().items()},
         "examples": list(EXAMPLES),
         "kinds": list(KINDS),
-        "plan": _has_plan(),
         "limits": {
             "max_upload_mb": limits.max_upload_bytes / 2**20,
             "max_megapixels": limits.max_pixels / 1e6,
@@ -583,15 +530,7 @@ def _stylize_spec(body, limits: Limits) -> dict:
         else:
             hi = limits.max_steps if "steps" in key else 1e6
             options[key] = _number(value, key, int if o["kind"] == "int" else float, 0, hi)
-    use_plan = body.get("subject", False)
-    if not isinstance(use_plan, bool):
-        raise InputError("subject must be true (use the painted subject) or false")
-    if use_plan and not _has_plan():
-        raise InputError("this lowpoly has no color plan (lowpoly.plan) for the subject brush")
-    detail = _number(body.get("detail", 0.5), "detail", float, 0, 1)
     return {
-        "use_plan": use_plan,
-        "detail": detail,
         "method": method.name,
         "faces": faces,
         "palette": palette,

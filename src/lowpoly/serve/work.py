@@ -41,7 +41,6 @@ class Photo:
     image: np.ndarray  # float32 sRGB at working size
     touched: float = field(default_factory=time.monotonic)
     palettes: dict = field(default_factory=dict)  # spec -> matched Palette (auto:K costs a k-means)
-    subject: np.ndarray | None = None  # the subject brush's latest map, for the color plan of later jobs
 
     def palette(self, spec: str | None, seed: int = 0):
         """`parse_palette` + `Palette.matched` exactly as `lowpoly.stylize` does, cached per spec."""
@@ -128,18 +127,6 @@ def check_colors(colors: str, pal) -> None:
         raise InputError(f"colors {colors} need a palette: pick one, or choose mean colors")
 
 
-# -- the color plan and its subject brush -------------------------------------------------------------------
-def plan_photo(photo: Photo, palette: str | None, subject, detail: float, faces: int, seed: int = 0):
-    """The color plan of the photo (`lowpoly.plan.color_plan`, as `lowpoly stylize` makes it), with the
-    subject brush's map as its prior (1 subject, 0 background, 0.5 let the program decide)."""
-    from ..plan import color_plan
-
-    pal = photo.palette(palette, seed)
-    if pal is None:
-        raise InputError("the color plan maps the photo onto a palette: pick one first")
-    return color_plan(photo.image, pal, subject=subject, detail=detail, seed=seed, faces=faces)
-
-
 # -- any method through lowpoly.stylize, alps with live progress -------------------------------------------
 def stylize_job(
     job,
@@ -150,7 +137,6 @@ def stylize_job(
     colors,
     seed: int,
     options: dict,
-    plan: dict | None = None,
 ):
     """Run `lowpoly.stylize` on the photo, reporting every step (alps) and honouring cancel and the time
     limit through its callback."""
@@ -189,7 +175,6 @@ def stylize_job(
         seed=seed,
         size=None,
         callback=callback,
-        **(plan or {}),
         **options,
     )
 

@@ -74,7 +74,6 @@ async function init() {
     row.onclick = () => { pal.value = name; paletteChanged(); };
     list.appendChild(row);
   }
-  $("plan-panel").hidden = !S.info.plan;
   methodChanged();
   paletteChanged();
 }
@@ -163,13 +162,10 @@ async function upload(form) {
   $("face-count").textContent = "";
   const img = $("photo");
   img.src = `/api/photos/${p.photo}/image.png`;
-  for (const c of [$("brush"), $("subject-brush")]) {
-    c.width = p.width;
-    c.height = p.height;
-  }
-  S.brushDirty = S.subjectDirty = false;
-  S.planJob = null;
-  $("plan-overlay").hidden = true;
+  const c = $("brush");
+  c.width = p.width;
+  c.height = p.height;
+  S.brushDirty = false;
   status(`${p.name}: ${p.width} × ${p.height} px`);
   if ($("method").value === "thinning") await startRank();
 }
@@ -333,60 +329,6 @@ function weightMap() {
   return new Promise((resolve) => out.toBlob(resolve, "image/png"));
 }
 
-// -- the subject brush and the color plan ---------------------------------------------------------------------
-function subjectAt(ev) {
-  const c = $("subject-brush");
-  const r = c.getBoundingClientRect();
-  const g = c.getContext("2d");
-  const tool = document.querySelector("input[name=subject-tool]:checked").value;
-  g.globalCompositeOperation = tool === "auto" ? "destination-out" : "source-over";
-  g.fillStyle = tool === "subject" ? "rgb(40,90,255)" : "rgb(255,150,0)";
-  g.beginPath();
-  g.arc(((ev.clientX - r.left) / r.width) * c.width, ((ev.clientY - r.top) / r.height) * c.height,
-    (Number($("brush-size").value) / 2) * (c.width / r.width), 0, 2 * Math.PI);
-  g.fill();
-  S.subjectDirty = true;
-}
-
-function subjectMap() {
-  // the painted canvas as the plan's prior: subject = 255, background = 0, unpainted = 128 (let it decide)
-  const c = $("subject-brush");
-  const src = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
-  const out = document.createElement("canvas");
-  out.width = c.width;
-  out.height = c.height;
-  const g = out.getContext("2d");
-  const img = g.createImageData(c.width, c.height);
-  for (let i = 0; i < src.length; i += 4) {
-    const v = src[i + 3] < 128 ? 128 : src[i + 2] > src[i] ? 255 : 0;
-    img.data[i] = img.data[i + 1] = img.data[i + 2] = v;
-    img.data[i + 3] = 255;
-  }
-  g.putImageData(img, 0, 0);
-  return new Promise((resolve) => out.toBlob(resolve, "image/png"));
-}
-
-async function makePlan() {
-  if (!S.photo) throw new Error("upload a photo first (or pick an example)");
-  const pal = paletteSpec();
-  if (!pal) throw new Error("the color plan maps the photo onto a palette: pick one first");
-  const form = new FormData();
-  form.append("palette", pal);
-  form.append("detail", $("detail").value);
-  form.append("faces", $("faces").value);
-  if (S.subjectDirty) form.append("subject", await subjectMap(), "subject.png");
-  else form.append("clear", "1");
-  status("Making the color plan…");
-  const job = await api(`/api/photos/${S.photo.photo}/plan`, { method: "POST", body: form });
-  const st = await watch(job.job);
-  if (st.state !== "done") throw new Error(st.error || `the plan was ${st.state}`);
-  S.planJob = job.job;
-  const ov = $("plan-overlay");
-  ov.src = `/api/jobs/${job.job}/plan.png`;
-  ov.hidden = !$("plan-show").checked;
-  status(`Color plan ready (${st.seconds} s)${S.subjectDirty ? ", with your subject" : ""}.`);
-}
-
 // -- other methods (alps): a background job with live progress --------------------------------------------------
 async function runJob() {
   if (!S.photo) throw new Error("upload a photo first (or pick an example)");
@@ -399,10 +341,6 @@ async function runJob() {
     seed: Number($("seed").value || 0),
     options: methodOptions(),
   };
-  if (S.info.plan && S.subjectDirty) {
-    body.subject = true;
-    body.detail = Number($("detail").value);
-  }
   const job = await api(`/api/photos/${S.photo.photo}/stylize`, {
     method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body),
   });
@@ -505,20 +443,6 @@ function wire() {
     S.brushDirty = false;
     await startRank();
   }));
-  const sc = $("subject-brush");
-  $("paint-subject").addEventListener("change", () => sc.classList.toggle("active", $("paint-subject").checked));
-  sc.addEventListener("pointerdown", (e) => { S.painting = true; sc.setPointerCapture(e.pointerId); subjectAt(e); });
-  sc.addEventListener("pointermove", (e) => { if (S.painting) subjectAt(e); });
-  sc.addEventListener("pointerup", guarded(async () => { if (!S.painting) return; S.painting = false; await makePlan(); }));
-  $("subject-clear").addEventListener("click", guarded(async () => {
-    sc.getContext("2d").clearRect(0, 0, sc.width, sc.height);
-    S.subjectDirty = false;
-    await makePlan();
-  }));
-  $("plan-run").addEventListener("click", guarded(makePlan));
-  $("plan-show").addEventListener("change", () => { $("plan-overlay").hidden = !($("plan-show").checked && S.planJob); });
-  $("detail").addEventListener("input", () => { $("detail-value").textContent = $("detail").value; });
-  $("detail").addEventListener("change", guarded(() => (S.planJob ? makePlan() : null)));
   $("run").addEventListener("click", guarded(runJob));
   $("cancel").addEventListener("click", guarded(async () => { if (S.running) await api(`/api/jobs/${S.running}/cancel`, { method: "POST" }); }));
   for (const b of document.querySelectorAll(".dl")) b.addEventListener("click", guarded(() => download(b.dataset.what)));
