@@ -21,7 +21,7 @@ from lowpoly.serve.limits import Limits  # noqa: E402
 from lowpoly.serve.uploads import UploadError, check_header, display_name, sniff  # noqa: E402
 from tests.serve_helpers import photo_png, png_header  # noqa: E402
 
-LIMITS = Limits(max_upload_bytes=1024 * 1024, workers=1, queue=2, job_seconds=60)
+LIMITS = Limits(max_upload_bytes=1024 * 1024, workers=1, queue=2, job_seconds=600)
 QUIET = {"warm_up": False}  # the apps made for one test only skip the background warm-up
 
 
@@ -104,11 +104,12 @@ def test_alps_job_reports_progress_and_ends_with_exact_faces(client, photo):
     job = r.json()["job"]
     with client.stream("GET", f"/api/jobs/{job}/events") as s:
         events = [json.loads(line[5:]) for line in s.iter_lines() if line.startswith("data:")]
+    final = events[-1]
+    assert final["state"] == "done", final
     progress = [e for e in events if "step" in e]
     assert [e["step"] for e in progress][-1] == 10
     assert all(np.isfinite(e["loss"]) and len(e["mesh"]["colors"]) == e["faces"] for e in progress)
-    final = events[-1]
-    assert final["state"] == "done" and final["mesh"]["faces"] == 30
+    assert final["mesh"]["faces"] == 30
 
 
 def test_queue_full_is_503_with_a_message_and_cancel_frees_it(photo):

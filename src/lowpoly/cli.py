@@ -17,6 +17,7 @@ examples:
   lowpoly stylize example:astronaut -o astronaut.svg
   lowpoly stylize photo.jpg -o art.svg --method alps --faces 512 --palette borkfest
   lowpoly stylize photo.jpg -o art.svg --method alps --symmetry --palette slowly
+  lowpoly stylize photo.jpg -o fox.svg --method alps --guidance sds --prompt "a red fox" --model models/sd15 --depth-model models/dpt
   lowpoly stylize photo.jpg -o art.svg --method thinning --points 800 --contrast 8 --weights mask.png
   lowpoly stylize photo.jpg -o art.svg --method artistic --faces 1000 --lambda 0.7
   lowpoly stylize photo.jpg -o art.svg -o art.png --faces 512 --palette borkfest
@@ -109,9 +110,6 @@ def _method_flags(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
 
 
 def _add_stylize(sub) -> None:
-    from .color.faces import MODES, STATS
-    from .methods import METHODS
-
     p = sub.add_parser(
         "stylize",
         help="turn an image into low-poly art (SVG, PNG or JSON)",
@@ -134,6 +132,17 @@ def _add_stylize(sub) -> None:
         "(with --format); repeat for several",
     )
     p.add_argument("--format", choices=("svg", "png", "json"), default=None, help="the format of -o -")
+    _stylize_flags(p)
+    p.set_defaults(func=_cmd_stylize, owners=_method_flags(p))
+
+
+def _stylize_flags(p) -> None:
+    """Every stylize option after the input and the outputs (`lowpoly batch` takes them all too)."""
+    from .color.faces import STATS
+    from .methods import METHODS
+    from .pipeline import COLOR_MODES
+    from .plan import DETAIL
+
     p.add_argument(
         "--method",
         default="delaunay",
@@ -151,11 +160,26 @@ def _add_stylize(sub) -> None:
     )
     p.add_argument(
         "--colors",
-        choices=MODES,
+        choices=COLOR_MODES,
         default=None,
-        help="argmax: exact palette colors; softmax: palette mixes; mean: no palette "
-        "(default: argmax with a palette, else mean)",
+        help="argmax: exact palette colors; softmax: palette mixes; mean: no palette; plan: the color "
+        "plan's color per face (any method) (default: argmax with a palette, else mean)",
     )
+    p.add_argument(
+        "--detail",
+        type=float,
+        default=DETAIL,
+        metavar="D",
+        help="color plan: 0 = few bold regions ... 1 = many small ones (default %(default)s)",
+    )
+    p.add_argument(
+        "--subject",
+        default=None,
+        metavar="MASK",
+        help="color plan: grayscale image of the subject (white = subject, black = background, "
+        "gray = let the program decide), for photos where the automatic estimate is wrong",
+    )
+    p.add_argument("--plan-out", default=None, metavar="PNG", help="also write the color plan as a PNG")
     p.add_argument(
         "--stat",
         choices=STATS,
@@ -202,7 +226,6 @@ def _add_stylize(sub) -> None:
     )
     p.add_argument("--width-mm", type=float, default=None, metavar="W", help="physical width for --fabricate")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_stylize, owners=_method_flags(p))
 
 
 def _cmd_stylize(args) -> int:
@@ -235,6 +258,9 @@ def _cmd_stylize(args) -> int:
         stat=args.stat,
         palette_match=args.palette_match,
         progress=progress,
+        detail=args.detail,
+        subject=args.subject,
+        plan_out=args.plan_out,
         **options,
     )
     for o in outs:
@@ -525,13 +551,34 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+def _add_batch(sub) -> None:
+    from .batching.command import add_parser
+
+    add_parser(sub, _stylize_flags, _method_flags)
+
+
+def _add_generate(sub) -> None:
+    from .generate import add_parser
+
+    add_parser(sub)
+
+
 def _add_serve(sub) -> None:
     from .serve.command import add_parser
 
     add_parser(sub)
 
 
-COMMANDS = [_add_stylize, _add_palettes, _add_info, _add_fabricate, _add_compare, _add_serve]
+COMMANDS = [
+    _add_stylize,
+    _add_generate,
+    _add_palettes,
+    _add_info,
+    _add_fabricate,
+    _add_compare,
+    _add_batch,
+    _add_serve,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

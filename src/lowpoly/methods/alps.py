@@ -25,10 +25,15 @@ from ..color.palette import Palette, parse_palette
 from ..errors import InputError
 from ..image import load_image, resize
 from ..mesh import Mesh
+from ..optimize.factory import GUIDANCE_OPTIONS, build_guidance, guidance_options
+from ..plan import DETAIL, Plan, color_plan
+from ..plan.islands import merge_islands
 from ..sampling import border_count, border_points
 from ..sampling.stipple import saliency_density, stipple
 from ..triangulate import delaunay
 from .registry import Option, register
+
+SHARPEN = 0.3  # final softmax temperature: the softmax version reads as flat palette colors, as ALPS' do
 
 
 def initial_mesh(
@@ -82,6 +87,10 @@ def alps(
     callback=None,
     both: bool = False,
     refine_steps: int = 100,
+    plan=True,
+    detail: float = DETAIL,
+    sharpen: float = SHARPEN,
+    subject=None,
 ) -> Mesh:
     """An ALPS low-poly mesh of exactly `faces` faces over `image` (float sRGB, H×W×3).
 
@@ -91,7 +100,10 @@ def alps(
     spin against other processes; None keeps torch's setting). With `both` the result is a dict of the
     'softmax' and 'argmax' meshes of the same run (Sec. 3.2). `refine_steps` more steps refine the argmax
     version's positions for exact palette colors (`lowpoly.optimize.refine`; 0 = the paper's plain argmax
-    of the field on the softmax geometry)."""
+    of the field on the softmax geometry). `plan` is the color plan the optimizer steers towards
+    (`lowpoly.plan`): True makes one from `detail` and `subject`, a `Plan` is used as given, False steers
+    towards the palette-mapped photo as the paper does. `sharpen` is the softmax temperature reached by the
+    end of the run (1 = the paper's softmax)."""
     import torch
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
@@ -129,6 +141,10 @@ def alps(
             simplify=simplify,
             callback=callback,
             refine_steps=refine_steps if (both or colors == "argmax") else 0,
+            use_plan=plan,
+            detail=detail,
+            sharpen=sharpen,
+            subject=subject,
         )
     finally:
         torch.set_num_threads(threads)
@@ -161,6 +177,10 @@ def _alps(
     simplify,
     callback,
     refine_steps,
+    use_plan,
+    detail,
+    sharpen,
+    subject,
 ):
     import torch
 
@@ -172,16 +192,23 @@ def _alps(
     torch.manual_seed(seed)
     hgt, wid = image.shape[:2]
     pal = palette if palette is not None else parse_palette("auto:16", image, seed % 1000)
-    dens = _density_map(density, image, gamma)
-    # the guidance target: the input mapped softly onto the palette (Sec. 4.1.1), at the render resolution
+    # the guidance target: the color plan (subject, bold regions, palette colors chosen per part), or with
+    # plan=False the input mapped softly onto the palette (Sec. 4.1.1); at the render resolution
+    the_plan = use_plan if isinstance(use_plan, Plan) else None
+    if use_plan is True:
+        the_plan = color_plan(image, pal, subject=subject, detail=detail, seed=seed, faces=faces)
+    if the_plan is not None and density is None:
+        dens = the_plan.density()
+    else:
+        dens = _density_map(density, image, gamma)
     s = render_size / max(wid, hgt)
     rw, rh = max(2, int(round(wid * s))), max(2, int(round(hgt * s)))
-    target_np = resize(pal.map_image(image, "soft"), rw, rh)
+    target_np = resize(the_plan.rgb if the_plan is not None else pal.map_image(image, "soft"), rw, rh)
     target = torch.tensor(target_np, dtype=torch.float32, device=device)
     field = fit_field(
         ColorField(torch.tensor(pal.colors, dtype=torch.float32), seed=seed).to(device), target, seed=seed
     )
-    guide = guidance if guidance is not None else ImageGuidance(target)
+    guide = build_guidance(guidance, ImageGuidance(target), steps=steps, device=device)
     w = Weights() if fairness is None else Weights(fairness=fairness)
     locked = None
     fixed = grid or circle
@@ -233,12 +260,15 @@ def _alps(
         progress=progress,
         callback=callback,
         refine_steps=refine_steps,
+        sharpen=sharpen,
     )
     outs = {}
     keep = palette is not None
     for mode in ("softmax", "argmax"):
         hard = mode == "argmax"
         idx = res.argmax if hard else res.field_argmax
+        if hard and the_plan is not None:  # no one-face confetti, except the plan's kept features
+            idx = merge_islands(res.argmax_mesh, idx, keep=the_plan.on_features(res.argmax_mesh))
         cols = pal.colors[idx] if hard else res.softmax
         out = (res.argmax_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
@@ -298,9 +328,19 @@ def _alps(
         ),
         Option("--gamma", "gamma", float, 1.0, "density contrast (> 1 concentrates detail)"),
         Option("--fairness", "fairness", float, 0.02, "weight of the triangle-fairness term"),
+        Option(
+            "--no-plan",
+            "plan",
+            None,
+            True,
+            "no color plan: steer towards the palette-mapped photo (the paper's image guidance)",
+            action="store_false",
+        ),
         Option("--device", "device", str, "cpu", "torch device: cpu or cuda"),
+        *GUIDANCE_OPTIONS,
     ),
     default_stat="mean",
 )
 def run(image, faces, *, palette=None, colors="argmax", rng, progress=False, stat="mean", **options):
+    options = guidance_options(image, options, rng)  # --guidance sds ...: models loaded and checked here
     return alps(image, faces, palette=palette, colors=colors, rng=rng, progress=progress, **options)
