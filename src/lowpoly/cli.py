@@ -569,7 +569,22 @@ def _add_generate(sub) -> None:
     add_parser(sub)
 
 
-COMMANDS = [_add_stylize, _add_generate, _add_palettes, _add_info, _add_fabricate, _add_compare, _add_batch]
+def _add_serve(sub) -> None:
+    from .serve.command import add_parser
+
+    add_parser(sub)
+
+
+COMMANDS = [
+    _add_stylize,
+    _add_generate,
+    _add_palettes,
+    _add_info,
+    _add_fabricate,
+    _add_compare,
+    _add_batch,
+    _add_serve,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

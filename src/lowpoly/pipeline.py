@@ -84,6 +84,8 @@ def stylize(
     **options
         Method-specific parameters (see `lowpoly stylize --help`).
     """
+    # ``callback(step, mesh)`` for methods that take steps (alps; the web app's progress and cancel)
+    callback = options.pop("callback", None)
     seed = check_seed(seed)
     m = get_method(method)
     img = load_image(image)
@@ -135,6 +137,7 @@ def stylize(
         progress=progress,
         stat=stat or m.default_stat,
         **options,
+        **({} if callback is None else {"callback": callback}),
     )
     if colors == "plan" and "plan" not in known:  # any method: each face takes the plan's color
         idx = merge_islands(mesh, plan.face_index(mesh), keep=plan.on_features(mesh))
