@@ -129,6 +129,7 @@ function methodChanged() {
         if (o.default !== null) input.value = o.default;
       }
       input.dataset.dest = o.dest;
+      input.dataset.default = String(!!o.default);
       input.dataset.kind = o.kind;
       input.id = "opt-" + o.dest;
       label.append(`${o.flag.replace(/^--/, "")} `, input);
@@ -142,7 +143,8 @@ function methodOptions() {
   const out = {};
   for (const input of $("options").querySelectorAll("[data-dest]")) {
     const k = input.dataset.kind;
-    if (k === "bool") out[input.dataset.dest] = input.checked;
+    // a switch is sent only when moved off its default, as the CLI's flags are (e.g. --no-plan)
+    if (k === "bool") { if (input.checked !== (input.dataset.default === "true")) out[input.dataset.dest] = input.checked; }
     else if (k === "choice") out[input.dataset.dest] = input.value;
     else if (input.value !== "") out[input.dataset.dest] = Number(input.value);
   }
