@@ -130,6 +130,7 @@ function methodChanged() {
       }
       input.dataset.dest = o.dest;
       input.dataset.default = String(!!o.default);
+      input.dataset.value = o.default === null ? "" : String(o.default);
       input.dataset.kind = o.kind;
       input.id = "opt-" + o.dest;
       label.append(`${o.flag.replace(/^--/, "")} `, input);
@@ -145,8 +146,8 @@ function methodOptions() {
     const k = input.dataset.kind;
     // a switch is sent only when moved off its default, as the CLI's flags are (e.g. --no-plan)
     if (k === "bool") { if (input.checked !== (input.dataset.default === "true")) out[input.dataset.dest] = input.checked; }
-    else if (k === "choice") out[input.dataset.dest] = input.value;
-    else if (input.value !== "") out[input.dataset.dest] = Number(input.value);
+    else if (k === "choice") { if (input.value !== input.dataset.value) out[input.dataset.dest] = input.value; }
+    else if (input.value !== "" && input.value !== input.dataset.value) out[input.dataset.dest] = Number(input.value);
   }
   return out;
 }
