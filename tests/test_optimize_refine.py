@@ -76,7 +76,7 @@ def test_refinement_raises_argmax_fidelity_and_keeps_the_fairness_floor():
     img = _photo()
     pal = parse_palette("#000000,#ff0000,#00ff00,#0000ff,#ff8080,#ffffff").matched(img)
     ref = pal.map_image(img, "soft")
-    kw = dict(palette=pal, steps=40, both=True)
+    kw = dict(palette=pal, steps=40, both=True, plan=False)  # the paper's target: the palette-mapped photo
     plain = alps(img, 80, refine_steps=0, rng=np.random.default_rng(0), **kw)
     refined = alps(img, 80, refine_steps=60, rng=np.random.default_rng(0), **kw)
     # 0 steps: the paper's argmax, on the softmax geometry
