@@ -123,9 +123,14 @@ def alps(
         raise InputError(f"--refine-steps must be a whole number >= 0, got {refine_steps!r}")
     rng = rng or np.random.default_rng(0)
     seed = int(rng.integers(2**31))
-    threads = torch.get_num_threads()
+    import numba
+
+    threads, nb_threads = torch.get_num_threads(), numba.get_num_threads()
     if cpu_threads:
+        # numba's parallel kernels (the plan's face maps, the refinement's face colors) too: their idle
+        # threads spinning beside torch's made the default command 3-7x slower on a busy 2-core machine
         torch.set_num_threads(int(cpu_threads))
+        numba.set_num_threads(min(int(cpu_threads), numba.config.NUMBA_NUM_THREADS))
     try:
         outs = _alps(
             image,
@@ -157,6 +162,7 @@ def alps(
         )
     finally:
         torch.set_num_threads(threads)
+        numba.set_num_threads(nb_threads)
     if both:
         return outs
     return outs["argmax" if colors == "argmax" else "softmax"]
