@@ -230,7 +230,7 @@ class Mesh:
         edges, inverse, counts = geometry.unique_edges(self.faces)
         if np.any(counts > 2):
             out.append(f"{int((counts > 2).sum())} non-manifold edges (used by more than two faces)")
-        dup = len(np.unique(half, axis=0)) != len(half)
+        dup = len(np.unique(half[:, 0] * V + half[:, 1])) != len(half)  # indices are in range here
         if dup:
             out.append("inconsistent orientation: a directed edge is used twice")
         tol = 1e-7 * max(self.width, self.height)
