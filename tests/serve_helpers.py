@@ -96,3 +96,14 @@ def png_header(width: int, height: int) -> bytes:
         + chunk(b"IDAT", zlib.compress(b"\0" * 64))
         + chunk(b"IEND", b"")
     )
+
+
+def wait(client, job_id: str, timeout: float = 120) -> dict:
+    """Poll a job of an in-process app (`TestClient`) until it ends; its last status."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        st_ = client.get(f"/api/jobs/{job_id}").json()
+        if st_["state"] in ("done", "failed", "cancelled"):
+            return st_
+        time.sleep(0.05)
+    raise AssertionError("job did not finish")

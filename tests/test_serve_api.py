@@ -19,7 +19,7 @@ from lowpoly.serve import LOOPBACK_NAMES, create_app, is_loopback  # noqa: E402
 from lowpoly.serve.jobs import JobQueue  # noqa: E402
 from lowpoly.serve.limits import Limits  # noqa: E402
 from lowpoly.serve.uploads import UploadError, check_header, display_name, sniff  # noqa: E402
-from tests.serve_helpers import photo_png, png_header  # noqa: E402
+from tests.serve_helpers import photo_png, png_header, wait  # noqa: E402
 
 LIMITS = Limits(max_upload_bytes=1024 * 1024, workers=1, queue=2, job_seconds=600)
 QUIET = {"warm_up": False}  # the apps made for one test only skip the background warm-up
@@ -36,16 +36,6 @@ def photo(client):
     r = client.post("/api/photos", files={"file": ("../../etc/astronaut.png", photo_png(96), "image/png")})
     assert r.status_code == 200, r.text
     return r.json()
-
-
-def wait(client, job_id, timeout=120):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        st_ = client.get(f"/api/jobs/{job_id}").json()
-        if st_["state"] in ("done", "failed", "cancelled"):
-            return st_
-        time.sleep(0.05)
-    raise AssertionError("job did not finish")
 
 
 @pytest.fixture(scope="module")

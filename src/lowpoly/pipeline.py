@@ -31,6 +31,15 @@ DEFAULT_FACES = 512
 COLOR_MODES = (*MODES, "plan")  # plan: the color plan's palette color per face, for any method
 
 
+def makes_plan(method, colors: str | None, options: dict) -> bool:
+    """Whether `stylize` makes a color plan (given a palette) for this method, colors and options: for
+    ``colors='plan'``, and for a method with a ``plan`` option (alps) unless it is False. `subject`,
+    `detail` and `plan_out` apply then (the web app asks before sending the painted subject)."""
+    m = get_method(method) if isinstance(method, str) else method
+    known = {o.dest for o in m.options}
+    return colors == "plan" or ("plan" in known and options.get("plan", True) is not False)
+
+
 def stylize(
     image,
     method: str = "alps",
@@ -116,8 +125,7 @@ def stylize(
     from .plan.islands import merge_islands
 
     plan = None
-    wants_plan = colors == "plan" or ("plan" in known and options.get("plan", True) is not False)
-    if pal is not None and wants_plan:
+    if pal is not None and makes_plan(m, colors, options):
         plan = color_plan(work, pal, subject=subject, detail=detail, seed=seed, faces=faces or DEFAULT_FACES)
         if "plan" in known:
             options["plan"] = plan

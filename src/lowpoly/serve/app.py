@@ -10,7 +10,15 @@ Every refusal is a 4xx with ``{"error": "..."}`` in plain words; a full queue is
 ``POST /api/photos/{id}/rank``              thinning ranking job; multipart ``superpixels``, ``criterion``,
                                             optional ``weights`` (the brush's gray map as PNG)
 ``POST /api/photos/{id}/stylize``           any method as a job; JSON ``method, faces, palette, colors, seed,
-                                            options``
+                                            detail, options``; a color plan it makes takes the photo's
+                                            painted subject
+``POST /api/photos/{id}/plan``              color plan job; multipart ``palette``, ``detail``, ``faces``,
+                                            ``seed``, optional ``subject`` (the subject brush's gray map as
+                                            PNG, kept for the photo's later jobs) or ``clear=1``
+``GET  /api/jobs/{id}/plan.png``            the color plan a plan job made, or the one an alps / colors=plan
+                                            job followed
+``GET  /api/jobs/{id}/overlay.png``         a plan job's plan as the page overlays it (subject outlined)
+``GET  /api/jobs/{id}/subject.png``         a plan job's subject mask (white = subject)
 ``GET  /api/jobs/{id}``                     state, queue position, the latest progress
 ``GET  /api/jobs/{id}/events``              the same as server-sent events, until the job ends
 ``POST /api/jobs/{id}/cancel``              stop it (queued or running)
@@ -262,12 +270,67 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
         except (ValueError, UnicodeDecodeError):
             raise HTTPException(400, "the request body is not valid JSON") from None
         spec = _stylize_spec(body, limits)
+        from ..pipeline import makes_plan
+
+        subject = photo.subject  # as painted now: a later stroke does not change this job
+        planned = spec["palette"] is not None and makes_plan(spec["method"], spec["colors"], spec["options"])
         job = jobs.submit(
             spec["method"],
-            lambda job: work.stylize_job(job, photo, **spec),
-            meta={"photo": photo.id, "faces": spec["faces"]},
+            lambda job: work.stylize_job(job, photo, subject=subject, **spec),
+            meta={"photo": photo.id, "faces": spec["faces"], "subject": planned and subject is not None},
         )
         return _job_json(job, jobs)
+
+    @app.post("/api/photos/{photo_id}/plan", status_code=202)
+    async def plan(photo_id: str, request: Request):
+        photo = photo_of(photo_id)
+        form = await form_of(request)
+        palette = _palette_spec(form.get("palette"))
+        if palette is None:
+            raise InputError("the color plan maps the photo onto a palette: pick one first")
+        detail = _number(form.get("detail", "0.5"), "detail", float, 0, 1)
+        faces = _number(form.get("faces", "512"), "faces", int, 2, limits.max_faces)
+        seed = _number(form.get("seed", "0"), "seed", int, 0, 2**31 - 1)
+        got = await file_bytes(form, "subject")
+        if got is not None:
+            img = await run_in_threadpool(with_heavy, decode, got[0], limits.max_pixels, limits.work_size)
+            photo.subject = img.mean(axis=2)
+        elif form.get("clear") == "1":
+            photo.subject = None
+        subject = photo.subject
+        job = jobs.submit(
+            "plan",
+            lambda job: work.plan_photo(photo, palette, subject, detail, faces, seed),
+            meta={"photo": photo.id, "subject": subject is not None},
+        )
+        return _job_json(job, jobs)
+
+    def plan_job(job_id: str):
+        job = job_of(job_id)
+        if job.kind != "plan":
+            raise HTTPException(404, "this job is not a color plan: ask /api/photos/{id}/plan for one")
+        return finished(job)
+
+    @app.get("/api/jobs/{job_id}/plan.png")
+    def plan_png(job_id: str):
+        job = job_of(job_id)
+        if job.kind == "plan":
+            return Response(_png(finished(job).rgb), media_type="image/png")
+        finished(job)
+        if "plan_png" not in job.meta:
+            raise HTTPException(
+                404, "this job made no color plan (it needs a palette, and alps or colors plan)"
+            )
+        return Response(job.meta["plan_png"], media_type="image/png")
+
+    @app.get("/api/jobs/{job_id}/overlay.png")
+    def overlay_png(job_id: str):
+        return Response(_png(work.plan_overlay(plan_job(job_id))), media_type="image/png")
+
+    @app.get("/api/jobs/{job_id}/subject.png")
+    def subject_png(job_id: str):
+        mask = plan_job(job_id).subject.astype("float32")
+        return Response(_png(mask[:, :, None].repeat(3, axis=2)), media_type="image/png")
 
     # -- jobs ---------------------------------------------------------------------------------------------
     @app.get("/api/jobs/{job_id}")
@@ -425,10 +488,15 @@ def _job_json(job, jobs: JobQueue) -> dict:
         if job.started is None
         else round((job.finished or time.monotonic()) - job.started, 2),
     }
+    if "subject" in job.meta:
+        out["subject"] = job.meta["subject"]  # whether the painted subject went into its plan
     if job.state == "done":
         if job.kind == "rank":
             out["max_faces"] = job.result.max_faces()
             out["candidates"] = job.result.n_candidates
+        elif job.kind == "plan":
+            out["subject_share"] = round(float(job.result.subject.mean()), 4)
+            out["palette"] = job.result.palette.hex
         else:
             out["mesh"] = work.mesh_json(job.result)
             out["loss"] = (job.result.meta.get("alps") or {}).get("loss")
@@ -510,6 +578,7 @@ def _stylize_spec(body, limits: Limits) -> dict:
     if colors is not None and not isinstance(colors, str):
         raise InputError("colors must be argmax, softmax or mean")
     seed = _number(body.get("seed", 0), "seed", int, 0, 2**31 - 1)
+    detail = None if body.get("detail") is None else _number(body["detail"], "detail", float, 0, 1)
     given = body.get("options") or {}
     if not isinstance(given, dict):
         raise InputError("options must be a JSON object of the method's options")
@@ -536,5 +605,6 @@ def _stylize_spec(body, limits: Limits) -> dict:
         "palette": palette,
         "colors": colors,
         "seed": seed,
+        "detail": detail,
         "options": options,
     }

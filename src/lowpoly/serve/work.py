@@ -41,6 +41,7 @@ class Photo:
     image: np.ndarray  # float32 sRGB at working size
     touched: float = field(default_factory=time.monotonic)
     palettes: dict = field(default_factory=dict)  # spec -> matched Palette (auto:K costs a k-means)
+    subject: np.ndarray | None = None  # the subject brush's map (1 subject, 0 background, 0.5 decide)
 
     def palette(self, spec: str | None, seed: int = 0):
         """`parse_palette` + `Palette.matched` exactly as `lowpoly.stylize` does, cached per spec."""
@@ -127,6 +128,35 @@ def check_colors(colors: str, pal) -> None:
         raise InputError(f"colors {colors} need a palette: pick one, or choose mean colors")
 
 
+# -- the color plan and the subject brush ------------------------------------------------------------------
+def plan_photo(photo: Photo, palette: str | None, subject, detail: float, faces: int, seed: int = 0):
+    """The color plan `lowpoly.stylize` makes for this photo (`lowpoly.plan.color_plan` over the palette
+    matched as stylize matches it), with the subject brush's map as the user's subject."""
+    from ..plan import color_plan
+
+    pal = photo.palette(palette, seed)
+    if pal is None:
+        raise InputError("the color plan maps the photo onto a palette: pick one first")
+    return color_plan(photo.image, pal, subject=subject, detail=detail, seed=seed, faces=faces)
+
+
+def plan_overlay(plan) -> np.ndarray:
+    """The plan as the page overlays it on the photo: its colors, the background washed towards white so
+    the subject stands out, and the subject's outline in black and white."""
+    import cv2
+
+    rgb = plan.rgb.copy()
+    bg = ~plan.subject
+    rgb[bg] = 0.45 * rgb[bg] + 0.55
+    mask = plan.subject.astype(np.uint8)
+    kernel = np.ones((3, 3), np.uint8)
+    outer = cv2.dilate(mask, kernel, iterations=2).astype(bool) & ~plan.subject
+    inner = plan.subject & ~cv2.erode(mask, kernel, iterations=1).astype(bool)
+    rgb[outer] = 1.0
+    rgb[inner] = 0.0
+    return rgb
+
+
 # -- any method through lowpoly.stylize, alps with live progress -------------------------------------------
 def stylize_job(
     job,
@@ -137,12 +167,15 @@ def stylize_job(
     colors,
     seed: int,
     options: dict,
+    detail: float | None = None,
+    subject=None,
 ):
     """Run `lowpoly.stylize` on the photo, reporting every step (alps) and honouring cancel and the time
-    limit through its callback."""
+    limit through its callback. Where stylize makes a color plan (alps, colors=plan), the plan takes
+    `detail` and the subject brush's `subject` map, and the plan made is kept as ``job.meta["plan_png"]``."""
     from ..color.faces import face_colors
     from ..methods import get_method
-    from ..pipeline import stylize
+    from ..pipeline import makes_plan, stylize
 
     pal = photo.palette(palette, seed)
     hard = (colors or ("argmax" if pal is not None else "mean")) == "argmax"  # alps refines argmax only
@@ -166,17 +199,26 @@ def stylize_job(
 
     callback = on_step if method == "alps" else None
     job.check()
-    return stylize(
-        photo.image,
-        method=method,
-        faces=faces,
-        palette=palette,
-        colors=colors,
-        seed=seed,
-        size=None,
-        callback=callback,
-        **options,
-    )
+    planned = pal is not None and makes_plan(method, colors, options)
+    with tempfile.TemporaryDirectory(prefix="lowpoly-plan-") as tmp:
+        plan_out = Path(tmp) / "plan.png" if planned else None
+        mesh = stylize(
+            photo.image,
+            method=method,
+            faces=faces,
+            palette=palette,
+            colors=colors,
+            seed=seed,
+            size=None,
+            callback=callback,
+            subject=subject if planned else None,
+            plan_out=plan_out,
+            **({} if detail is None else {"detail": detail}),
+            **options,
+        )
+        if planned:
+            job.meta["plan_png"] = plan_out.read_bytes()
+    return mesh
 
 
 def _full(mesh: Mesh, width: int) -> Mesh:
