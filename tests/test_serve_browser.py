@@ -109,6 +109,18 @@ def vertices_in_box(pg, box):
     return int(((xy[:, 0] > x0) & (xy[:, 0] < x1) & (xy[:, 1] > y0) & (xy[:, 1] < y1)).sum())
 
 
+def stroke(pg, canvas, box, rows=5):
+    """Zigzag brush strokes across `box` (fractions of the photo) on `canvas`, the button still down."""
+    pg.locator(canvas).scroll_into_view_if_needed()
+    at = pg.locator(canvas).bounding_box()
+    x0, y0, x1, y1 = box[0] + 0.05, box[1] + 0.05, box[2] - 0.05, box[3] - 0.05
+    pg.mouse.move(at["x"] + at["width"] * x0, at["y"] + at["height"] * y0)
+    pg.mouse.down()
+    for y in np.linspace(y0, y1, rows):
+        for x in (x0, x1):
+            pg.mouse.move(at["x"] + at["width"] * x, at["y"] + at["height"] * y, steps=8)
+
+
 def use_example(pg, name="astronaut"):
     pg.select_option("#example", name)
     n = redraws(pg)
@@ -165,13 +177,7 @@ def test_brush_puts_more_vertices_in_the_painted_area(page, tmp_path):
     wait_redraw(page, n)
     before = vertices_in_box(page, PAINT)
     rank = page.evaluate("window.lowpoly.rankJob")
-    box = page.locator("#brush").bounding_box()
-    x0, y0, x1, y1 = PAINT
-    page.mouse.move(box["x"] + box["width"] * (x0 + 0.05), box["y"] + box["height"] * (y0 + 0.05))
-    page.mouse.down()
-    for y in np.linspace(y0 + 0.05, y1 - 0.05, 5):  # zigzag strokes across the box
-        for x in (x0 + 0.05, x1 - 0.05):
-            page.mouse.move(box["x"] + box["width"] * x, box["y"] + box["height"] * y, steps=8)
+    stroke(page, "#brush", PAINT)
     n = redraws(page)
     page.mouse.up()
     page.wait_for_function(f"window.lowpoly.rankJob !== '{rank}'")
@@ -246,3 +252,72 @@ def test_cancel_stops_the_job(page, tmp_path):
     st = page.evaluate(f"fetch('/api/jobs/{job}').then(r => r.json())")
     assert st["state"] == "cancelled" and st["progress"]["step"] < 2000
     assert not page.is_disabled("#run")
+
+
+SKY = (0.0, 0.03, 0.24, 0.42)  # the top-left of the astronaut photo: background to the automatic estimate
+
+
+def fetch_image(pg, url) -> np.ndarray:
+    """An image the server sends, decoded here (fetched by the page, so through its own origin)."""
+    import io
+
+    from PIL import Image
+
+    data = pg.evaluate(
+        "(u) => fetch(u).then(r => r.arrayBuffer()).then(b => Array.from(new Uint8Array(b)))", url
+    )
+    return np.asarray(Image.open(io.BytesIO(bytes(data))).convert("RGB"))
+
+
+def in_box(a: np.ndarray, box) -> np.ndarray:
+    h, w = a.shape[:2]
+    x0, y0, x1, y1 = box
+    return a[int(y0 * h) : int(y1 * h), int(x0 * w) : int(x1 * w)]
+
+
+def plans(pg):
+    return pg.evaluate("window.lowpoly.plans")
+
+
+def test_subject_brush_fixes_the_plan_and_alps_follows_it(page, tmp_path):
+    use_example(page)
+    n = redraws(page)
+    set_range(page, "#faces", 120)  # the plan is made for the face count alps will run at
+    wait_redraw(page, n)
+    page.select_option("#palette", "borkfest")
+    page.click("#plan-run")
+    page.wait_for_function("window.lowpoly.plans === 1")
+    auto = page.evaluate("window.lowpoly.planJob")
+    assert page.is_visible("#plan-overlay")
+    before = in_box(fetch_image(page, f"/api/jobs/{auto}/subject.png"), SKY)[..., 0] > 127
+    overlay_before = in_box(fetch_image(page, f"/api/jobs/{auto}/overlay.png"), SKY)
+
+    page.check("#paint-subject")
+    page.check("#subject-on")  # "subject" over sky the automatic estimate calls background
+    stroke(page, "#subject-brush", SKY, rows=7)
+    page.mouse.up()
+    page.wait_for_function("window.lowpoly.plans === 2")
+    mine = page.evaluate("window.lowpoly.planJob")
+    after = in_box(fetch_image(page, f"/api/jobs/{mine}/subject.png"), SKY)[..., 0] > 127
+    overlay_after = in_box(fetch_image(page, f"/api/jobs/{mine}/overlay.png"), SKY)
+    print(f"subject share in the painted box: {before.mean():.2f} automatic -> {after.mean():.2f} painted")
+    assert before.mean() < 0.2 and after.mean() > 0.8, (before.mean(), after.mean())
+    assert np.abs(overlay_after.astype(int) - overlay_before).mean() > 10  # the overlay changed there
+    assert page.get_attribute("#plan-overlay", "src").endswith(f"/api/jobs/{mine}/overlay.png")
+    assert "with your painted subject" in page.inner_text("#status")
+    page.locator("#plan-panel").scroll_into_view_if_needed()  # the photo stays in view (sticky)
+    shot(page, tmp_path, "web-subject")
+
+    page.select_option("#method", "alps")  # the default color plan of alps: it takes the painted subject
+    page.fill("#opt-steps", "3")
+    page.fill("#opt-refine_steps", "0")
+    page.click("#run")
+    page.wait_for_function(
+        "document.querySelector('#status').textContent.includes('faces in')", timeout=120_000
+    )
+    assert "with your painted subject" in page.inner_text("#status")
+    assert drawn(page) == (120, 120)
+    job = page.evaluate("window.lowpoly.resultJob")
+    used = fetch_image(page, f"/api/jobs/{job}/plan.png")
+    assert (used == fetch_image(page, f"/api/jobs/{mine}/plan.png")).all()  # the plan shown, exactly
+    assert (used != fetch_image(page, f"/api/jobs/{auto}/plan.png")).any()

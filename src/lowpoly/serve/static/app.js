@@ -17,6 +17,10 @@ const S = {
   painting: false,
   brushDirty: false,
   rankSeq: 0,
+  planJob: null,      // the latest color plan job shown as the overlay
+  plans: 0,           // color plans made for this photo (the browser test waits on it)
+  subjectDirty: false,
+  planSeq: 0,
 };
 window.lowpoly = S;
 
@@ -107,6 +111,10 @@ function methodChanged() {
   $("thinning-panel").hidden = !thinning;
   $("job-panel").hidden = thinning;
   $("brush").hidden = !thinning;  // the detail brush shapes the thinning ranking only
+  // the thinning slider's live mesh takes argmax/softmax/mean; colors "plan" is for the methods run as jobs
+  $("colors-plan").disabled = thinning;
+  if (thinning && $("colors").value === "plan") $("colors").value = "";
+  if (!thinning) setSubjectPainting(true);  // no detail brush here: the photo takes the subject brush
   const box = $("options");
   box.innerHTML = "";
   if (!thinning) {
@@ -165,10 +173,15 @@ async function upload(form) {
   $("face-count").textContent = "";
   const img = $("photo");
   img.src = `/api/photos/${p.photo}/image.png`;
-  const c = $("brush");
-  c.width = p.width;
-  c.height = p.height;
-  S.brushDirty = false;
+  for (const c of [$("brush"), $("subject-brush")]) {
+    c.width = p.width;
+    c.height = p.height;
+  }
+  S.brushDirty = S.subjectDirty = false;
+  S.planJob = null;
+  S.plans = 0;
+  $("plan-overlay").hidden = true;
+  $("plan-overlay").removeAttribute("src");
   status(`${p.name}: ${p.width} × ${p.height} px`);
   if ($("method").value === "thinning") await startRank();
 }
@@ -332,6 +345,88 @@ function weightMap() {
   return new Promise((resolve) => out.toBlob(resolve, "image/png"));
 }
 
+// -- the subject brush and the color plan ----------------------------------------------------------------------
+function setSubjectPainting(on) {
+  $("paint-subject").checked = on;
+  $("subject-brush").classList.toggle("active", on);
+}
+
+function subjectAt(ev) {
+  const c = $("subject-brush");
+  const r = c.getBoundingClientRect();
+  const g = c.getContext("2d");
+  const tool = document.querySelector("input[name=subject-tool]:checked").value;
+  g.globalCompositeOperation = tool === "auto" ? "destination-out" : "source-over";
+  g.fillStyle = tool === "subject" ? "rgb(40,90,255)" : "rgb(255,150,0)";
+  g.beginPath();
+  g.arc(((ev.clientX - r.left) / r.width) * c.width, ((ev.clientY - r.top) / r.height) * c.height,
+    (Number($("subject-size").value) / 2) * (c.width / r.width), 0, 2 * Math.PI);
+  g.fill();
+  S.subjectDirty = true;
+}
+
+function subjectMap() {
+  // the painted canvas as the plan's subject map: subject = 255, background = 0, unpainted = 128 (decide)
+  const c = $("subject-brush");
+  const src = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+  const out = document.createElement("canvas");
+  out.width = c.width;
+  out.height = c.height;
+  const g = out.getContext("2d");
+  const img = g.createImageData(c.width, c.height);
+  for (let i = 0; i < src.length; i += 4) {
+    const v = src[i + 3] < 128 ? 128 : src[i + 2] > src[i] ? 255 : 0;
+    img.data[i] = img.data[i + 1] = img.data[i + 2] = v;
+    img.data[i + 3] = 255;
+  }
+  g.putImageData(img, 0, 0);
+  return new Promise((resolve) => out.toBlob(resolve, "image/png"));
+}
+
+function showOverlay() {
+  $("plan-overlay").hidden = !($("plan-show").checked && S.planJob);
+}
+
+async function makePlan() {
+  if (!S.photo) throw new Error("upload a photo first (or pick an example)");
+  const pal = paletteSpec();
+  if (!pal) throw new Error("the color plan maps the photo onto a palette: pick one first");
+  const seq = ++S.planSeq;
+  const form = new FormData();
+  form.append("palette", pal);
+  form.append("detail", $("detail").value);
+  form.append("faces", $("faces").value);
+  form.append("seed", $("seed").value || "0");
+  if (S.subjectDirty) form.append("subject", await subjectMap(), "subject.png");
+  else form.append("clear", "1");
+  status("Making the color plan…");
+  const job = await api(`/api/photos/${S.photo.photo}/plan`, { method: "POST", body: form });
+  const st = await watch(job.job);
+  if (seq !== S.planSeq) return;  // a newer stroke asked for another plan meanwhile
+  if (st.state !== "done") throw new Error(st.error || `the plan was ${st.state}`);
+  const ov = $("plan-overlay");
+  await new Promise((resolve) => {
+    ov.onload = ov.onerror = resolve;
+    ov.src = `/api/jobs/${job.job}/overlay.png`;
+  });
+  S.planJob = job.job;
+  S.plans += 1;
+  showOverlay();
+  const share = Math.round(100 * st.subject_share);
+  status(`Color plan: subject ${share} % of the photo${st.subject ? ", with your painted subject" : " (automatic)"}, in ${st.seconds} s.`);
+}
+
+function replan() {
+  // a control the plan depends on changed: redo the plan shown (nothing to do before the first)
+  if (!S.planJob) return null;
+  if (!paletteSpec()) {  // no palette, no plan: hide the old one rather than show a stale overlay
+    S.planJob = null;
+    showOverlay();
+    return null;
+  }
+  return makePlan();
+}
+
 // -- other methods (alps): a background job with live progress --------------------------------------------------
 async function runJob() {
   if (!S.photo) throw new Error("upload a photo first (or pick an example)");
@@ -342,6 +437,7 @@ async function runJob() {
     palette: paletteSpec(),
     colors: $("colors").value || null,
     seed: Number($("seed").value || 0),
+    detail: Number($("detail").value),
     options: methodOptions(),
   };
   const job = await api(`/api/photos/${S.photo.photo}/stylize`, {
@@ -370,7 +466,7 @@ async function runJob() {
     if (st.loss != null) $("loss").textContent = `· loss ${st.loss.toPrecision(4)}`;
     S.resultJob = job.job;
     setDownloads(true);
-    status(`${body.method}: ${st.mesh.faces} faces in ${st.seconds} s`);
+    status(`${body.method}: ${st.mesh.faces} faces in ${st.seconds} s${st.subject ? ", with your painted subject" : ""}`);
   } else if (st.state === "cancelled") {
     status(`${body.method}: cancelled`);
   } else {
@@ -446,6 +542,21 @@ function wire() {
     S.brushDirty = false;
     await startRank();
   }));
+  const sc = $("subject-brush");
+  $("paint-subject").addEventListener("change", () => setSubjectPainting($("paint-subject").checked));
+  sc.addEventListener("pointerdown", (e) => { S.painting = true; sc.setPointerCapture(e.pointerId); subjectAt(e); });
+  sc.addEventListener("pointermove", (e) => { if (S.painting) subjectAt(e); });
+  sc.addEventListener("pointerup", guarded(async () => { if (!S.painting) return; S.painting = false; await makePlan(); }));
+  $("subject-clear").addEventListener("click", guarded(async () => {
+    sc.getContext("2d").clearRect(0, 0, sc.width, sc.height);
+    S.subjectDirty = false;
+    await replan();
+  }));
+  $("plan-run").addEventListener("click", guarded(makePlan));
+  $("plan-show").addEventListener("change", showOverlay);
+  $("detail").addEventListener("input", () => { $("detail-value").textContent = $("detail").value; });
+  $("detail").addEventListener("change", guarded(replan));
+  $("palette").addEventListener("change", guarded(replan));
   $("run").addEventListener("click", guarded(runJob));
   $("cancel").addEventListener("click", guarded(async () => { if (S.running) await api(`/api/jobs/${S.running}/cancel`, { method: "POST" }); }));
   for (const b of document.querySelectorAll(".dl")) b.addEventListener("click", guarded(() => download(b.dataset.what)));
