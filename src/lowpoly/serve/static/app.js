@@ -311,38 +311,45 @@ function drawMesh(m) {
 }
 
 // -- the detail brush -------------------------------------------------------------------------------------------
-function brushAt(ev) {
-  const c = $("brush");
-  const r = c.getBoundingClientRect();
-  const x = ((ev.clientX - r.left) / r.width) * c.width;
-  const y = ((ev.clientY - r.top) / r.height) * c.height;
-  const g = c.getContext("2d");
-  const tool = document.querySelector("input[name=tool]:checked").value;
-  const rad = (Number($("brush-size").value) / 2) * (c.width / r.width);
-  g.globalCompositeOperation = tool === "erase" ? "destination-out" : "source-over";
-  g.fillStyle = tool === "more" ? "rgb(0,200,0)" : "rgb(200,0,0)";
+function dab(canvas, ev, size, erase, color) {
+  // one round dab of the brush at the pointer, in the canvas's pixels (the photo's working size)
+  const r = canvas.getBoundingClientRect();
+  const g = canvas.getContext("2d");
+  g.globalCompositeOperation = erase ? "destination-out" : "source-over";
+  g.fillStyle = color;
   g.beginPath();
-  g.arc(x, y, rad, 0, 2 * Math.PI);
+  g.arc(((ev.clientX - r.left) / r.width) * canvas.width, ((ev.clientY - r.top) / r.height) * canvas.height,
+    (size / 2) * (canvas.width / r.width), 0, 2 * Math.PI);
   g.fill();
-  S.brushDirty = true;
 }
 
-function weightMap() {
-  // the painted canvas as the gray weight map the server ranks with: more = 255, less = 0, unpainted = 64
-  const c = $("brush");
-  const src = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+function grayMap(canvas, unpainted, firstIsBrighter) {
+  // the painted canvas as a gray PNG for the server: `unpainted` where nothing is painted, else 255 where
+  // the paint's first color channel wins (firstIsBrighter(r, g, b)), 0 where the other one does
+  const src = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
   const out = document.createElement("canvas");
-  out.width = c.width;
-  out.height = c.height;
+  out.width = canvas.width;
+  out.height = canvas.height;
   const g = out.getContext("2d");
-  const img = g.createImageData(c.width, c.height);
+  const img = g.createImageData(canvas.width, canvas.height);
   for (let i = 0; i < src.length; i += 4) {
-    const v = src[i + 3] < 128 ? 64 : src[i + 1] > src[i] ? 255 : 0;
+    const v = src[i + 3] < 128 ? unpainted : firstIsBrighter(src[i], src[i + 1], src[i + 2]) ? 255 : 0;
     img.data[i] = img.data[i + 1] = img.data[i + 2] = v;
     img.data[i + 3] = 255;
   }
   g.putImageData(img, 0, 0);
   return new Promise((resolve) => out.toBlob(resolve, "image/png"));
+}
+
+function brushAt(ev) {
+  const tool = document.querySelector("input[name=tool]:checked").value;
+  dab($("brush"), ev, Number($("brush-size").value), tool === "erase", tool === "more" ? "rgb(0,200,0)" : "rgb(200,0,0)");
+  S.brushDirty = true;
+}
+
+function weightMap() {
+  // the weight map the server ranks with: more (green) = 255, less (red) = 0, unpainted = 64
+  return grayMap($("brush"), 64, (r, g) => g > r);
 }
 
 // -- the subject brush and the color plan ----------------------------------------------------------------------
@@ -352,35 +359,15 @@ function setSubjectPainting(on) {
 }
 
 function subjectAt(ev) {
-  const c = $("subject-brush");
-  const r = c.getBoundingClientRect();
-  const g = c.getContext("2d");
   const tool = document.querySelector("input[name=subject-tool]:checked").value;
-  g.globalCompositeOperation = tool === "auto" ? "destination-out" : "source-over";
-  g.fillStyle = tool === "subject" ? "rgb(40,90,255)" : "rgb(255,150,0)";
-  g.beginPath();
-  g.arc(((ev.clientX - r.left) / r.width) * c.width, ((ev.clientY - r.top) / r.height) * c.height,
-    (Number($("subject-size").value) / 2) * (c.width / r.width), 0, 2 * Math.PI);
-  g.fill();
+  dab($("subject-brush"), ev, Number($("subject-size").value), tool === "auto",
+    tool === "subject" ? "rgb(40,90,255)" : "rgb(255,150,0)");
   S.subjectDirty = true;
 }
 
 function subjectMap() {
-  // the painted canvas as the plan's subject map: subject = 255, background = 0, unpainted = 128 (decide)
-  const c = $("subject-brush");
-  const src = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
-  const out = document.createElement("canvas");
-  out.width = c.width;
-  out.height = c.height;
-  const g = out.getContext("2d");
-  const img = g.createImageData(c.width, c.height);
-  for (let i = 0; i < src.length; i += 4) {
-    const v = src[i + 3] < 128 ? 128 : src[i + 2] > src[i] ? 255 : 0;
-    img.data[i] = img.data[i + 1] = img.data[i + 2] = v;
-    img.data[i + 3] = 255;
-  }
-  g.putImageData(img, 0, 0);
-  return new Promise((resolve) => out.toBlob(resolve, "image/png"));
+  // the plan's subject map: subject (blue) = 255, background (orange) = 0, unpainted = 128 (let it decide)
+  return grayMap($("subject-brush"), 128, (r, g, b) => b > r);
 }
 
 function showOverlay() {
