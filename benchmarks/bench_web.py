@@ -9,6 +9,7 @@ Run: ``PYTHONPATH=src python -m benchmarks.bench_web`` (``--quick``: fewer slide
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
 import statistics
@@ -52,18 +53,24 @@ def _stats(rows, key):
     return round(statistics.median(v), 1), round(float(np.percentile(v, 90)), 1)
 
 
+def _astronaut_page(b, base: str):
+    """A page of the app at `base` with the astronaut ranked and the borkfest palette chosen."""
+    pg = b.new_page(viewport={"width": 1360, "height": 860})
+    pg.goto(base + "/")
+    pg.wait_for_function("window.lowpoly.info !== null")
+    pg.select_option("#example", "astronaut")
+    pg.click("#use-example")
+    pg.wait_for_function("window.lowpoly.redraws.length > 0 && !window.lowpoly.inflight")
+    pg.select_option("#palette", "borkfest")
+    return pg
+
+
 def redraws(base: str, moves: int, shots: Path | None) -> str:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
         b = _browser(p)
-        pg = b.new_page(viewport={"width": 1360, "height": 860})
-        pg.goto(base + "/")
-        pg.wait_for_function("window.lowpoly.info !== null")
-        pg.select_option("#example", "astronaut")
-        pg.click("#use-example")
-        pg.wait_for_function("window.lowpoly.redraws.length > 0 && !window.lowpoly.inflight")
-        pg.select_option("#palette", "borkfest")
+        pg = _astronaut_page(b, base)
         rows = []
         for faces, label in ((200, "200"), (1000, "1000"), (3000, "3000")):
             got = [_move(pg, faces + 2 * i) for i in range(moves)]
@@ -126,6 +133,67 @@ def _screens(pg, shots: Path) -> None:
     for name in ("web-thinning", "web-brush", "web-alps-running"):  # 256 colors: a third of the bytes
         path = shots / f"{name}.png"
         Image.open(path).convert("RGB").quantize(256, dither=Image.Dither.NONE).save(path, optimize=True)
+
+
+def compare(ref: str, moves: int, rounds: int) -> str:
+    """The slider's redraw at ~1000 faces, this tree against the package as of git `ref`, in the same run:
+    two servers side by side, one browser, the two pages taking turns (`rounds` blocks of `moves` moves
+    each), so both see the same machine load."""
+    import subprocess
+    import tempfile
+
+    from playwright.sync_api import sync_playwright
+    from tests.serve_helpers import running_server
+
+    with tempfile.TemporaryDirectory(prefix="lowpoly-before-") as tmp:
+        archive = subprocess.run(
+            ["git", "-C", str(REPO), "archive", ref, "src"], check=True, capture_output=True
+        )
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
+        runs = {f"before ({ref})": Path(tmp) / "src", "after (this tree)": REPO / "src"}
+        got: dict[str, list] = {name: [] for name in runs}
+        with contextlib.ExitStack() as stack, sync_playwright() as p:
+            b = _browser(p)
+            pages = {}
+            for name, src in runs.items():
+                base, _ = stack.enter_context(running_server(src=src))
+                pg = _astronaut_page(b, base)
+                _move(pg, 1000)
+                pages[name] = pg
+            loads = []
+            for r in range(rounds):
+                for name, pg in pages.items():
+                    got[name] += [_move(pg, 1000 + 2 * ((r * moves + i) % 50)) for i in range(moves)]
+                loads.append(os.getloadavg()[0])
+            b.close()
+    rows = []
+    for name, rs in got.items():
+        total = [x["total_ms"] for x in rs]
+        rows.append(
+            [
+                name,
+                len(rs),
+                round(statistics.median(total), 1),
+                round(float(np.percentile(total, 90)), 1),
+                round(max(total), 1),
+                sum(t >= 100 for t in total),
+                _stats(rs, "fetch_ms")[0],
+                _stats(rs, "server_ms")[0],
+                _stats(rs, "draw_ms")[0],
+            ]
+        )
+    head = [
+        "code",
+        "redraws",
+        "median ms",
+        "p90 ms",
+        "max ms",
+        ">= 100 ms",
+        "fetch ms",
+        "server ms",
+        "draw+paint ms",
+    ]
+    return table(head, rows) + f"\n\nload average during the run: {min(loads):.1f}–{max(loads):.1f}\n"
 
 
 def server_share(repeat: int) -> str:
@@ -211,5 +279,13 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--screenshots", type=Path, default=None)
+    ap.add_argument(
+        "--compare", metavar="GIT_REF", default=None, help="only the 1000-face redraw, before/after"
+    )
+    ap.add_argument("--rounds", type=int, default=6)
     a = ap.parse_args()
-    print(run(a.quick, a.screenshots))
+    if a.compare:
+        sys.path.insert(0, str(REPO))
+        print(compare(a.compare, 10, a.rounds))
+    else:
+        print(run(a.quick, a.screenshots))

@@ -26,11 +26,12 @@ def free_port() -> int:
 
 
 @contextmanager
-def running_server(*args: str, timeout: float = 180.0, warm: bool = True):
+def running_server(*args: str, timeout: float = 180.0, warm: bool = True, src: Path = SRC):
     """`python -m lowpoly serve` on 127.0.0.1 (only), yielding (base_url, process); stopped afterwards.
-    With `warm`, wait until it has compiled its kernels (so timings measure the app, not the JIT)."""
+    With `warm`, wait until it has compiled its kernels (so timings measure the app, not the JIT).
+    `src`: the package's source folder (a benchmark runs an older version beside this one)."""
     port = free_port()
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen(
         [sys.executable, "-m", "lowpoly", "serve", "--host", "127.0.0.1", "--port", str(port), "-q", *args],
         env=env,

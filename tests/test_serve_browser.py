@@ -85,10 +85,20 @@ def set_range(pg, selector, value):
     )
 
 
+def triangles(pg) -> np.ndarray:
+    """(T, 3, 2) the triangles drawn in the result SVG: one closed subpath "M…L…L…Z" each, in one
+    <path> per color."""
+    ds = pg.evaluate("Array.from(document.querySelectorAll('#result path')).map(p => p.getAttribute('d'))")
+    tris = [t for d in ds for t in d.split("Z") if t]
+    xy = [[float(v) for v in t.replace("M", " ").replace("L", " ").split()] for t in tris]
+    assert all(len(v) == 6 for v in xy), "a subpath that is not a triangle"
+    return np.array(xy).reshape(-1, 3, 2)
+
+
 def drawn(pg):
     """Faces shown in the page's face count and triangles in the result SVG."""
     shown = int(pg.inner_text("#face-count").split()[0])
-    return shown, pg.locator("#result polygon").count()
+    return shown, len(triangles(pg))
 
 
 def redraws(pg):
@@ -101,10 +111,7 @@ def wait_redraw(pg, before):
 
 def vertices_in_box(pg, box):
     """Distinct mesh vertices drawn inside `box` (fractions of the photo)."""
-    pts = pg.evaluate(
-        "() => Array.from(document.querySelectorAll('#result polygon')).flatMap(p => p.getAttribute('points').split(' '))"
-    )
-    xy = np.unique(np.array([[float(v) for v in p.split(",")] for p in pts]), axis=0)
+    xy = np.unique(triangles(pg).reshape(-1, 2), axis=0)
     x0, y0, x1, y1 = (b * 512 for b in box)
     return int(((xy[:, 0] > x0) & (xy[:, 0] < x1) & (xy[:, 1] > y0) & (xy[:, 1] < y1)).sum())
 
@@ -131,6 +138,10 @@ def use_example(pg, name="astronaut"):
 def test_upload_then_slider_redraws_exact_face_counts(page, tmp_path):
     use_example(page)
     assert drawn(page) == (512, 512)
+    t = triangles(page)
+    e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    areas = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) / 2
+    assert areas.sum() == pytest.approx(512 * 512, rel=1e-3)  # they tile the photo (points rounded to 0.01)
     times = []
     for faces in [1000 + 7 * i for i in range(15)] + [200, 2000, 1000]:
         n = redraws(page)
@@ -160,7 +171,7 @@ def test_upload_then_slider_redraws_exact_face_counts(page, tmp_path):
     page.select_option("#palette", "borkfest")  # a palette: exact palette colors, redrawn at once
     wait_redraw(page, n)
     colors = page.evaluate(
-        "Array.from(document.querySelectorAll('#result polygon')).map(p => p.getAttribute('fill'))"
+        "Array.from(document.querySelectorAll('#result path')).map(p => p.getAttribute('fill'))"
     )
     assert set(colors) <= set(page.evaluate("window.lowpoly.info.palettes.borkfest"))
     n = redraws(page)

@@ -90,6 +90,7 @@ function paletteSpec() {
 }
 
 function showSwatches(hexes) {
+  S.shownPalette = null;
   $("swatches").innerHTML = (hexes || []).map((h) => `<span style="background:${h}" title="${h}"></span>`).join("");
 }
 
@@ -293,21 +294,31 @@ async function pump() {
 
 // -- drawing -------------------------------------------------------------------------------------------------
 function drawMesh(m) {
+  // one <path> per color, each face a closed triangle "M…L…L…Z" in it: with a palette a handful of
+  // elements instead of one per face, which the browser builds and paints 2-3× faster (the slider's redraw)
   const p = m.points, t = m.triangles, c = m.colors;
-  const parts = new Array(m.faces);
+  const byColor = new Map();
   for (let f = 0; f < m.faces; f++) {
     const a = 2 * t[3 * f], b = 2 * t[3 * f + 1], d = 2 * t[3 * f + 2];
-    // a same-color stroke hides the hairline seams browsers leave between abutting polygons
-    parts[f] = `<polygon points="${p[a]},${p[a + 1]} ${p[b]},${p[b + 1]} ${p[d]},${p[d + 1]}" fill="${c[f]}" stroke="${c[f]}"/>`;
+    const tri = `M${p[a]} ${p[a + 1]}L${p[b]} ${p[b + 1]}L${p[d]} ${p[d + 1]}Z`;
+    const list = byColor.get(c[f]);
+    if (list) list.push(tri); else byColor.set(c[f], [tri]);
   }
+  let html = "";
+  // a same-color stroke hides the hairline seams browsers leave between abutting triangles
+  for (const [col, tris] of byColor) html += `<path fill="${col}" stroke="${col}" d="${tris.join("")}"/>`;
   const svg = $("result");
   svg.setAttribute("viewBox", `0 0 ${m.width} ${m.height}`);
   // about one screen pixel, whatever the photo's size
   svg.setAttribute("stroke-width", String(m.width / (svg.clientWidth || m.width)));
   svg.setAttribute("stroke-linejoin", "round");
-  svg.innerHTML = parts.join("");
+  svg.innerHTML = html;
+  svg.dataset.faces = String(m.faces);
   $("face-count").textContent = `${m.faces} faces`;
-  if (m.palette) showSwatches(m.palette);
+  if (m.palette && m.palette.join() !== S.shownPalette) {
+    showSwatches(m.palette);
+    S.shownPalette = m.palette.join();  // redraws with the same palette leave the swatches alone
+  }
 }
 
 // -- the detail brush -------------------------------------------------------------------------------------------
