@@ -119,6 +119,8 @@ def _screens(pg, shots: Path) -> None:
     pg.wait_for_function(f"window.lowpoly.rankJob !== '{rank}' && !window.lowpoly.inflight")
     pg.wait_for_timeout(500)
     pg.screenshot(path=str(shots / "web-brush.png"))
+    _subject(pg)
+    pg.screenshot(path=str(shots / "web-subject.png"))
     pg.select_option("#method", "alps")
     pg.eval_on_selector("#faces", "el => { el.value = 400; el.dispatchEvent(new Event('input')); }")
     pg.fill("#opt-steps", "150")
@@ -130,7 +132,12 @@ def _screens(pg, shots: Path) -> None:
     pg.screenshot(path=str(shots / "web-alps-running.png"))
     pg.click("#cancel")
     pg.wait_for_function("document.querySelector('#status').textContent.includes('cancelled')")
-    for name in ("web-thinning", "web-brush", "web-alps-running"):  # 256 colors: a third of the bytes
+    for name in (
+        "web-thinning",
+        "web-brush",
+        "web-subject",
+        "web-alps-running",
+    ):  # 256 colors: a third of the bytes
         path = shots / f"{name}.png"
         Image.open(path).convert("RGB").quantize(256, dither=Image.Dither.NONE).save(path, optimize=True)
 
@@ -196,6 +203,24 @@ def compare(ref: str, moves: int, rounds: int) -> str:
     return table(head, rows) + f"\n\nload average during the run: {min(loads):.1f}–{max(loads):.1f}\n"
 
 
+def _subject(pg) -> None:
+    """The automatic color plan, then "subject" painted over the sky at the top left: the overlay shows it."""
+    pg.click("#plan-run")
+    pg.wait_for_function("window.lowpoly.plans === 1", timeout=120_000)
+    pg.check("#paint-subject")
+    pg.locator("#subject-brush").scroll_into_view_if_needed()
+    box = pg.locator("#subject-brush").bounding_box()
+    pg.mouse.move(box["x"] + box["width"] * 0.04, box["y"] + box["height"] * 0.06)
+    pg.mouse.down()
+    for y in np.linspace(0.06, 0.36, 6):
+        for x in (0.04, 0.2):
+            pg.mouse.move(box["x"] + box["width"] * x, box["y"] + box["height"] * y, steps=6)
+    pg.mouse.up()
+    pg.wait_for_function("window.lowpoly.plans === 2", timeout=120_000)
+    pg.locator("#plan-panel").scroll_into_view_if_needed()
+    pg.wait_for_timeout(300)
+
+
 def server_share(repeat: int) -> str:
     """The server's part of a redraw in this process (no HTTP), wall and CPU time: what an idle core takes."""
     import json
@@ -257,7 +282,7 @@ def run(quick: bool = False, shots: Path | None = None) -> str:
 Slider redraws measured in the page (chromium 512² astronaut, `thinning`, palette borkfest): from the
 slider's `input` event to the first task after the next frame is painted, sequential moves of 2 faces
 around each count. `fetch` is the request (the server's share: `server`, `Ranking.mesh` with its
-validation plus the JSON), `draw+paint` replacing the SVG's polygons and painting. `load avg` is the
+validation plus the JSON), `draw+paint` replacing the SVG's paths (one per color) and painting. `load avg` is the
 machine's 1-minute load during the run (2 cores, shared).
 
 {slider}

@@ -142,7 +142,9 @@ function methodChanged() {
       input.dataset.value = o.default === null ? "" : String(o.default);
       input.dataset.kind = o.kind;
       input.id = "opt-" + o.dest;
-      label.append(`${o.flag.replace(/^--/, "")} `, input);
+      // a switch that is on by default (--no-plan) is shown by what it turns on: "plan", ticked
+      const name = o.kind === "bool" && o.default ? o.dest.replace(/_/g, "-") : o.flag.replace(/^--/, "");
+      label.append(`${name} `, input);
       box.appendChild(label);
     }
   }
