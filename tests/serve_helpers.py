@@ -26,11 +26,12 @@ def free_port() -> int:
 
 
 @contextmanager
-def running_server(*args: str, timeout: float = 180.0, warm: bool = True):
+def running_server(*args: str, timeout: float = 180.0, warm: bool = True, src: Path = SRC):
     """`python -m lowpoly serve` on 127.0.0.1 (only), yielding (base_url, process); stopped afterwards.
-    With `warm`, wait until it has compiled its kernels (so timings measure the app, not the JIT)."""
+    With `warm`, wait until it has compiled its kernels (so timings measure the app, not the JIT).
+    `src`: the package's source folder (a benchmark runs an older version beside this one)."""
     port = free_port()
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen(
         [sys.executable, "-m", "lowpoly", "serve", "--host", "127.0.0.1", "--port", str(port), "-q", *args],
         env=env,
@@ -96,3 +97,14 @@ def png_header(width: int, height: int) -> bytes:
         + chunk(b"IDAT", zlib.compress(b"\0" * 64))
         + chunk(b"IEND", b"")
     )
+
+
+def wait(client, job_id: str, timeout: float = 120) -> dict:
+    """Poll a job of an in-process app (`TestClient`) until it ends; its last status."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        st_ = client.get(f"/api/jobs/{job_id}").json()
+        if st_["state"] in ("done", "failed", "cancelled"):
+            return st_
+        time.sleep(0.05)
+    raise AssertionError("job did not finish")

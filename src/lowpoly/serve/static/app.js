@@ -17,6 +17,10 @@ const S = {
   painting: false,
   brushDirty: false,
   rankSeq: 0,
+  planJob: null,      // the latest color plan job shown as the overlay
+  plans: 0,           // color plans made for this photo (the browser test waits on it)
+  subjectDirty: false,
+  planSeq: 0,
 };
 window.lowpoly = S;
 
@@ -86,6 +90,7 @@ function paletteSpec() {
 }
 
 function showSwatches(hexes) {
+  S.shownPalette = null;
   $("swatches").innerHTML = (hexes || []).map((h) => `<span style="background:${h}" title="${h}"></span>`).join("");
 }
 
@@ -107,6 +112,10 @@ function methodChanged() {
   $("thinning-panel").hidden = !thinning;
   $("job-panel").hidden = thinning;
   $("brush").hidden = !thinning;  // the detail brush shapes the thinning ranking only
+  // the thinning slider's live mesh takes argmax/softmax/mean; colors "plan" is for the methods run as jobs
+  $("colors-plan").disabled = thinning;
+  if (thinning && $("colors").value === "plan") $("colors").value = "";
+  if (!thinning) setSubjectPainting(true);  // no detail brush here: the photo takes the subject brush
   const box = $("options");
   box.innerHTML = "";
   if (!thinning) {
@@ -133,7 +142,9 @@ function methodChanged() {
       input.dataset.value = o.default === null ? "" : String(o.default);
       input.dataset.kind = o.kind;
       input.id = "opt-" + o.dest;
-      label.append(`${o.flag.replace(/^--/, "")} `, input);
+      // a switch that is on by default (--no-plan) is shown by what it turns on: "plan", ticked
+      const name = o.kind === "bool" && o.default ? o.dest.replace(/_/g, "-") : o.flag.replace(/^--/, "");
+      label.append(`${name} `, input);
       box.appendChild(label);
     }
   }
@@ -165,10 +176,15 @@ async function upload(form) {
   $("face-count").textContent = "";
   const img = $("photo");
   img.src = `/api/photos/${p.photo}/image.png`;
-  const c = $("brush");
-  c.width = p.width;
-  c.height = p.height;
-  S.brushDirty = false;
+  for (const c of [$("brush"), $("subject-brush")]) {
+    c.width = p.width;
+    c.height = p.height;
+  }
+  S.brushDirty = S.subjectDirty = false;
+  S.planJob = null;
+  S.plans = 0;
+  $("plan-overlay").hidden = true;
+  $("plan-overlay").removeAttribute("src");
   status(`${p.name}: ${p.width} × ${p.height} px`);
   if ($("method").value === "thinning") await startRank();
 }
@@ -280,56 +296,135 @@ async function pump() {
 
 // -- drawing -------------------------------------------------------------------------------------------------
 function drawMesh(m) {
+  // one <path> per color, each face a closed triangle "M…L…L…Z" in it: with a palette a handful of
+  // elements instead of one per face, which the browser builds and paints 2-3× faster (the slider's redraw)
   const p = m.points, t = m.triangles, c = m.colors;
-  const parts = new Array(m.faces);
+  const byColor = new Map();
   for (let f = 0; f < m.faces; f++) {
     const a = 2 * t[3 * f], b = 2 * t[3 * f + 1], d = 2 * t[3 * f + 2];
-    // a same-color stroke hides the hairline seams browsers leave between abutting polygons
-    parts[f] = `<polygon points="${p[a]},${p[a + 1]} ${p[b]},${p[b + 1]} ${p[d]},${p[d + 1]}" fill="${c[f]}" stroke="${c[f]}"/>`;
+    const tri = `M${p[a]} ${p[a + 1]}L${p[b]} ${p[b + 1]}L${p[d]} ${p[d + 1]}Z`;
+    const list = byColor.get(c[f]);
+    if (list) list.push(tri); else byColor.set(c[f], [tri]);
   }
+  let html = "";
+  // a same-color stroke hides the hairline seams browsers leave between abutting triangles
+  for (const [col, tris] of byColor) html += `<path fill="${col}" stroke="${col}" d="${tris.join("")}"/>`;
   const svg = $("result");
   svg.setAttribute("viewBox", `0 0 ${m.width} ${m.height}`);
   // about one screen pixel, whatever the photo's size
   svg.setAttribute("stroke-width", String(m.width / (svg.clientWidth || m.width)));
   svg.setAttribute("stroke-linejoin", "round");
-  svg.innerHTML = parts.join("");
+  svg.innerHTML = html;
+  svg.dataset.faces = String(m.faces);
   $("face-count").textContent = `${m.faces} faces`;
-  if (m.palette) showSwatches(m.palette);
+  if (m.palette && m.palette.join() !== S.shownPalette) {
+    showSwatches(m.palette);
+    S.shownPalette = m.palette.join();  // redraws with the same palette leave the swatches alone
+  }
 }
 
 // -- the detail brush -------------------------------------------------------------------------------------------
-function brushAt(ev) {
-  const c = $("brush");
-  const r = c.getBoundingClientRect();
-  const x = ((ev.clientX - r.left) / r.width) * c.width;
-  const y = ((ev.clientY - r.top) / r.height) * c.height;
-  const g = c.getContext("2d");
-  const tool = document.querySelector("input[name=tool]:checked").value;
-  const rad = (Number($("brush-size").value) / 2) * (c.width / r.width);
-  g.globalCompositeOperation = tool === "erase" ? "destination-out" : "source-over";
-  g.fillStyle = tool === "more" ? "rgb(0,200,0)" : "rgb(200,0,0)";
+function dab(canvas, ev, size, erase, color) {
+  // one round dab of the brush at the pointer, in the canvas's pixels (the photo's working size)
+  const r = canvas.getBoundingClientRect();
+  const g = canvas.getContext("2d");
+  g.globalCompositeOperation = erase ? "destination-out" : "source-over";
+  g.fillStyle = color;
   g.beginPath();
-  g.arc(x, y, rad, 0, 2 * Math.PI);
+  g.arc(((ev.clientX - r.left) / r.width) * canvas.width, ((ev.clientY - r.top) / r.height) * canvas.height,
+    (size / 2) * (canvas.width / r.width), 0, 2 * Math.PI);
   g.fill();
-  S.brushDirty = true;
 }
 
-function weightMap() {
-  // the painted canvas as the gray weight map the server ranks with: more = 255, less = 0, unpainted = 64
-  const c = $("brush");
-  const src = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+function grayMap(canvas, unpainted, firstIsBrighter) {
+  // the painted canvas as a gray PNG for the server: `unpainted` where nothing is painted, else 255 where
+  // the paint's first color channel wins (firstIsBrighter(r, g, b)), 0 where the other one does
+  const src = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
   const out = document.createElement("canvas");
-  out.width = c.width;
-  out.height = c.height;
+  out.width = canvas.width;
+  out.height = canvas.height;
   const g = out.getContext("2d");
-  const img = g.createImageData(c.width, c.height);
+  const img = g.createImageData(canvas.width, canvas.height);
   for (let i = 0; i < src.length; i += 4) {
-    const v = src[i + 3] < 128 ? 64 : src[i + 1] > src[i] ? 255 : 0;
+    const v = src[i + 3] < 128 ? unpainted : firstIsBrighter(src[i], src[i + 1], src[i + 2]) ? 255 : 0;
     img.data[i] = img.data[i + 1] = img.data[i + 2] = v;
     img.data[i + 3] = 255;
   }
   g.putImageData(img, 0, 0);
   return new Promise((resolve) => out.toBlob(resolve, "image/png"));
+}
+
+function brushAt(ev) {
+  const tool = document.querySelector("input[name=tool]:checked").value;
+  dab($("brush"), ev, Number($("brush-size").value), tool === "erase", tool === "more" ? "rgb(0,200,0)" : "rgb(200,0,0)");
+  S.brushDirty = true;
+}
+
+function weightMap() {
+  // the weight map the server ranks with: more (green) = 255, less (red) = 0, unpainted = 64
+  return grayMap($("brush"), 64, (r, g) => g > r);
+}
+
+// -- the subject brush and the color plan ----------------------------------------------------------------------
+function setSubjectPainting(on) {
+  $("paint-subject").checked = on;
+  $("subject-brush").classList.toggle("active", on);
+}
+
+function subjectAt(ev) {
+  const tool = document.querySelector("input[name=subject-tool]:checked").value;
+  dab($("subject-brush"), ev, Number($("subject-size").value), tool === "auto",
+    tool === "subject" ? "rgb(40,90,255)" : "rgb(255,150,0)");
+  S.subjectDirty = true;
+}
+
+function subjectMap() {
+  // the plan's subject map: subject (blue) = 255, background (orange) = 0, unpainted = 128 (let it decide)
+  return grayMap($("subject-brush"), 128, (r, g, b) => b > r);
+}
+
+function showOverlay() {
+  $("plan-overlay").hidden = !($("plan-show").checked && S.planJob);
+}
+
+async function makePlan() {
+  if (!S.photo) throw new Error("upload a photo first (or pick an example)");
+  const pal = paletteSpec();
+  if (!pal) throw new Error("the color plan maps the photo onto a palette: pick one first");
+  const seq = ++S.planSeq;
+  const form = new FormData();
+  form.append("palette", pal);
+  form.append("detail", $("detail").value);
+  form.append("faces", $("faces").value);
+  form.append("seed", $("seed").value || "0");
+  if (S.subjectDirty) form.append("subject", await subjectMap(), "subject.png");
+  else form.append("clear", "1");
+  status("Making the color plan…");
+  const job = await api(`/api/photos/${S.photo.photo}/plan`, { method: "POST", body: form });
+  const st = await watch(job.job);
+  if (seq !== S.planSeq) return;  // a newer stroke asked for another plan meanwhile
+  if (st.state !== "done") throw new Error(st.error || `the plan was ${st.state}`);
+  const ov = $("plan-overlay");
+  await new Promise((resolve) => {
+    ov.onload = ov.onerror = resolve;
+    ov.src = `/api/jobs/${job.job}/overlay.png`;
+  });
+  S.planJob = job.job;
+  S.plans += 1;
+  showOverlay();
+  const share = Math.round(100 * st.subject_share);
+  status(`Color plan: subject ${share} % of the photo${st.subject ? ", with your painted subject" : " (automatic)"}, in ${st.seconds} s.`);
+}
+
+function replan() {
+  // a control the plan depends on changed: redo the plan shown (nothing to do before the first)
+  if (!S.planJob) return null;
+  if (!paletteSpec()) {  // no palette, no plan: hide the old one rather than show a stale overlay
+    S.planJob = null;
+    showOverlay();
+    return null;
+  }
+  return makePlan();
 }
 
 // -- other methods (alps): a background job with live progress --------------------------------------------------
@@ -342,6 +437,7 @@ async function runJob() {
     palette: paletteSpec(),
     colors: $("colors").value || null,
     seed: Number($("seed").value || 0),
+    detail: Number($("detail").value),
     options: methodOptions(),
   };
   const job = await api(`/api/photos/${S.photo.photo}/stylize`, {
@@ -370,7 +466,7 @@ async function runJob() {
     if (st.loss != null) $("loss").textContent = `· loss ${st.loss.toPrecision(4)}`;
     S.resultJob = job.job;
     setDownloads(true);
-    status(`${body.method}: ${st.mesh.faces} faces in ${st.seconds} s`);
+    status(`${body.method}: ${st.mesh.faces} faces in ${st.seconds} s${st.subject ? ", with your painted subject" : ""}`);
   } else if (st.state === "cancelled") {
     status(`${body.method}: cancelled`);
   } else {
@@ -446,6 +542,21 @@ function wire() {
     S.brushDirty = false;
     await startRank();
   }));
+  const sc = $("subject-brush");
+  $("paint-subject").addEventListener("change", () => setSubjectPainting($("paint-subject").checked));
+  sc.addEventListener("pointerdown", (e) => { S.painting = true; sc.setPointerCapture(e.pointerId); subjectAt(e); });
+  sc.addEventListener("pointermove", (e) => { if (S.painting) subjectAt(e); });
+  sc.addEventListener("pointerup", guarded(async () => { if (!S.painting) return; S.painting = false; await makePlan(); }));
+  $("subject-clear").addEventListener("click", guarded(async () => {
+    sc.getContext("2d").clearRect(0, 0, sc.width, sc.height);
+    S.subjectDirty = false;
+    await replan();
+  }));
+  $("plan-run").addEventListener("click", guarded(makePlan));
+  $("plan-show").addEventListener("change", showOverlay);
+  $("detail").addEventListener("input", () => { $("detail-value").textContent = $("detail").value; });
+  $("detail").addEventListener("change", guarded(replan));
+  $("palette").addEventListener("change", guarded(replan));
   $("run").addEventListener("click", guarded(runJob));
   $("cancel").addEventListener("click", guarded(async () => { if (S.running) await api(`/api/jobs/${S.running}/cancel`, { method: "POST" }); }));
   for (const b of document.querySelectorAll(".dl")) b.addEventListener("click", guarded(() => download(b.dataset.what)));
