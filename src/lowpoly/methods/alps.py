@@ -29,6 +29,7 @@ from ..mesh import Mesh
 from ..optimize.factory import GUIDANCE_OPTIONS, build_guidance, guidance_options
 from ..plan import DETAIL, Plan, color_plan
 from ..plan.islands import merge_islands
+from ..plan.shade import shade
 from ..sampling import border_count, border_points
 from ..sampling.stipple import saliency_density, stipple
 from ..triangulate import delaunay
@@ -287,7 +288,11 @@ def _alps(
         hard = mode == "argmax"
         idx = res.argmax if hard else res.field_argmax
         if hard and the_plan is not None:  # no one-face confetti, except the plan's kept features
-            idx = merge_islands(res.argmax_mesh, idx, keep=the_plan.on_features(res.argmax_mesh))
+            m = res.argmax_mesh
+            feat = the_plan.on_features(m)
+            idx = merge_islands(m, idx, keep=feat)
+            idx = shade(m, idx, image, pal.oklab, the_plan.face_subject(m), keep=feat)
+            idx = merge_islands(m, idx, keep=feat)
         cols = pal.colors[idx] if hard else res.softmax
         out = (res.argmax_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None

@@ -25,6 +25,10 @@ import numpy as np
 
 HUE_WEIGHT = 4.0  # weights of the hue and chroma differences against the lightness difference (fidelity)
 CHROMA_WEIGHT = 1.0
+CHROMA_GAIN_WEIGHT = (
+    4.0  # a palette color more colorful than the part costs more: gray fur does not turn cyan
+)
+BACKGROUND_FIDELITY = 0.3  # the background's fidelity weight: its color is chosen more for the subject's sake
 STRETCH = 0.7  # how far the photo's lightness range is stretched onto the palette's (1 = all the way)
 ORDER_WEIGHT = 4.0
 CONTRAST_WEIGHT = 0.5
@@ -64,7 +68,8 @@ def color_distance2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     cx, cy = np.hypot(x[..., 1], x[..., 2]), np.hypot(y[..., 1], y[..., 2])
     dab2 = (x[..., 1] - y[..., 1]) ** 2 + (x[..., 2] - y[..., 2]) ** 2
     dh2 = np.maximum(dab2 - (cx - cy) ** 2, 0.0)
-    return (x[..., 0] - y[..., 0]) ** 2 + CHROMA_WEIGHT * (cx - cy) ** 2 + HUE_WEIGHT * dh2
+    chroma_w = np.where(cy > cx, CHROMA_GAIN_WEIGHT, CHROMA_WEIGHT)
+    return (x[..., 0] - y[..., 0]) ** 2 + chroma_w * (cx - cy) ** 2 + HUE_WEIGHT * dh2
 
 
 def energy_terms(means, area, border, is_bg, palette, lightness_range=None):
@@ -72,7 +77,8 @@ def energy_terms(means, area, border, is_bg, palette, lightness_range=None):
     k, p = len(means), len(palette)
     m = matched(means, area, palette, lightness_range)
     d2 = color_distance2(m[:, None, :], palette[None])
-    unary = area[:, None] * d2 / max(area.sum(), 1e-12)
+    weight = area * np.where(is_bg, BACKGROUND_FIDELITY, 1.0)
+    unary = weight[:, None] * d2 / max(area.sum(), 1e-12)
     pal_d = np.linalg.norm(palette[:, None] - palette[None], axis=-1)  # P×P
     pal_l = palette[:, 0]
     b = border / max(border.sum() / 2, 1e-12)
@@ -81,7 +87,9 @@ def energy_terms(means, area, border, is_bg, palette, lightness_range=None):
         for j in range(k):
             if i == j:
                 continue
-            if means[i, 0] + ORDER_SLACK < means[j, 0]:  # i darker than j: penalise i lighter than j
+            # i darker than j: penalise i lighter than j — within the subject (stripes stay dark) or within
+            # the background, not across: the background's color is picked for the subject's contrast
+            if is_bg[i] == is_bg[j] and means[i, 0] + ORDER_SLACK < means[j, 0]:
                 w = ORDER_WEIGHT * np.sqrt(area[i] * area[j]) / max(area.sum(), 1e-12)
                 pair[i, j] += w * np.maximum(pal_l[:, None] - pal_l[None, :], 0.0)
             if b[i, j] > 0:
