@@ -77,24 +77,3 @@ def test_shading_is_palette_only_and_respects_kept_faces(seed, n_colors):
     ramp = ramp_of(pal.oklab)
     changed = out != base
     assert ((out[changed] == ramp[base[changed], 0]) | (out[changed] == ramp[base[changed], 1])).all()
-
-
-def test_polygonize_straightens_outlines_within_epsilon():
-    import cv2
-
-    from lowpoly.plan.regions import polygonize
-
-    yy, xx = np.mgrid[:96, :96]
-    index = np.zeros((96, 96), np.int64)
-    index[(yy - 48) ** 2 + (xx - 40) ** 2 < 30**2] = 1  # a disc with a small disc of another label on it
-    index[(yy - 40) ** 2 + (xx - 50) ** 2 < 6**2] = 2
-    out = polygonize(index, 2.0)
-    assert out.dtype == index.dtype and set(np.unique(out)) == {0, 1, 2}
-    changed = out != index
-    assert changed.any()  # the round outlines became polygons
-    edge = np.zeros(index.shape, np.uint8)
-    edge[:, 1:] |= index[:, 1:] != index[:, :-1]
-    edge[1:, :] |= index[1:, :] != index[:-1, :]
-    dist = cv2.distanceTransform(1 - edge, cv2.DIST_L2, 5)
-    assert dist[changed].max() <= 2.0 + 1.5  # only pixels near an outline move
-    assert np.array_equal(polygonize(index, 0), index)

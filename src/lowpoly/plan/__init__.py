@@ -35,7 +35,6 @@ from ..errors import InputError
 
 PLAN_SIZE = 256  # the plan is made at this working size (longer side) and scaled to the image
 DETAIL = 0.5
-POLYGON = 0.3  # outline simplification of the plan's regions against the side of a face (straight facets)
 
 
 @dataclass(frozen=True)
@@ -94,7 +93,7 @@ class Plan:
         return hit > share * np.maximum(total, 1)
 
     def face_subject(self, mesh) -> np.ndarray:
-        """(F,) bool: faces of `mesh` mostly on the subject."""
+        """(F,) bool: faces of `mesh` (over the plan's left part when narrower) mostly on the subject."""
         from ..render.raster import face_ids
 
         ids = face_ids(mesh, self.index.shape[1], self.index.shape[0]).ravel()
@@ -198,7 +197,7 @@ def color_plan(
         The triangle budget the plan is for: its smallest region is about the size of a few faces.
     """
     from .assign import assign_colors
-    from .regions import SUBJECT_AREA, polygonize, segment, smooth
+    from .regions import segment, smooth
     from .subject import estimate_subject
 
     seed = check_seed(seed)
@@ -224,21 +223,20 @@ def color_plan(
     idx = assign_colors(
         means, area, _border_lengths(labels, n), is_bg, palette.oklab, seed=seed, lightness_range=lrange
     )
-    pal_small = polygonize(idx[labels], POLYGON * np.sqrt(face_area))
-    feat_small = _features(labels, n, np.where(subj.mask, SUBJECT_AREA * min_area, min_area))
+    pal_small = idx[labels]
+    feat_small = _features(labels, lab[..., 0], n, min_area)
     index = _upsample_index(pal_small, len(palette), w, h)
     big = lambda a: cv2.resize(a.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)  # noqa: E731
     sal = cv2.resize(subj.saliency, (w, h), interpolation=cv2.INTER_LINEAR)
     return Plan(index, big(subj.mask), sal, big(feat_small), palette)
 
 
-def _features(labels: np.ndarray, n: int, area_map: np.ndarray) -> np.ndarray:
-    """Pieces that survived cleaning although under the minimum area (`area_map`, px): the kept features."""
+def _features(labels: np.ndarray, lightness: np.ndarray, n: int, min_area: float) -> np.ndarray:
+    """Pieces that survived cleaning although under the minimum area: the kept features."""
     out = np.zeros(labels.shape, bool)
     for i in range(n):
         count, comp, stats, _ = cv2.connectedComponentsWithStats((labels == i).astype(np.uint8), 8)
-        need = np.bincount(comp.ravel(), area_map.ravel(), count) / np.maximum(stats[:, cv2.CC_STAT_AREA], 1)
-        small = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] < need[1:]) + 1
+        small = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] < min_area) + 1
         if len(small):
             out |= np.isin(comp, small)
     return out

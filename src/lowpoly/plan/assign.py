@@ -25,9 +25,7 @@ import numpy as np
 
 HUE_WEIGHT = 4.0  # weights of the hue and chroma differences against the lightness difference (fidelity)
 CHROMA_WEIGHT = 1.0
-CHROMA_GAIN_WEIGHT = (
-    4.0  # a palette color more colorful than the part costs more: gray fur does not turn cyan
-)
+CHROMA_GAIN_WEIGHT = 4.0  # a palette color more colorful than the part costs more (gray fur stays gray)
 BACKGROUND_FIDELITY = 0.3  # the background's fidelity weight: its color is chosen more for the subject's sake
 STRETCH = 0.7  # how far the photo's lightness range is stretched onto the palette's (1 = all the way)
 ORDER_WEIGHT = 4.0

@@ -25,7 +25,6 @@ import numpy as np
 from ..color.space import srgb_to_oklab
 
 BACKGROUND_SPLIT = 0.15  # Oklab distance between two background clusters that keeps them apart
-SUBJECT_AREA = 0.5  # the subject's smallest region against the background's
 FEATURE_CONTRAST = 0.12  # Oklab lightness step that makes a small piece a feature worth keeping
 
 
@@ -93,19 +92,15 @@ def merge_small(
     """Merge every connected piece smaller than `min_area` pixels into its longest-bordering neighbour
     label, except compact features at least `FEATURE_CONTRAST` darker or lighter than their surround."""
     labels = labels.copy()
-    area_map = np.broadcast_to(np.asarray(min_area, np.float64), labels.shape)
     for _ in range(3):  # merging can leave a new small piece next to another: a few passes settle it
         changed = False
         for i in range(n):
             count, comp, stats, _ = cv2.connectedComponentsWithStats((labels == i).astype(np.uint8), 8)
-            for c in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] < area_map.max()) + 1:
+            for c in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] < min_area) + 1:
                 x, y, w, h, area = stats[c]
                 x0, y0 = max(0, x - 2), max(0, y - 2)
                 x1, y1 = min(labels.shape[1], x + w + 2), min(labels.shape[0], y + h + 2)
                 piece = comp[y0:y1, x0:x1] == c
-                min_area = float(area_map[y0:y1, x0:x1][piece].mean())
-                if area >= min_area:
-                    continue
                 around = _neighbour_counts(piece, labels[y0:y1, x0:x1], n)
                 if around.sum() == 0:
                     continue
@@ -152,41 +147,12 @@ def segment(
     n = sum(len(c) for c, _ in parts)
     is_bg = np.concatenate([np.full(len(c), not inside) for c, inside in parts])
     labels = labels.reshape(subject.shape)
-    # the subject keeps finer parts than the background (an eye, an ear, a handlebar)
-    area_map = np.where(subject, SUBJECT_AREA * min_area, min_area)
-    filtered = [
-        mode_filter(labels, n, max(1, int(round(0.35 * np.sqrt(a)))))
-        for a in (min_area, SUBJECT_AREA * min_area)
-    ]
-    labels = np.where(subject, filtered[1], filtered[0])
-    labels = merge_small(labels, lab[..., 0], n, area_map)
+    radius = max(1, int(round(0.35 * np.sqrt(min_area))))
+    labels = mode_filter(labels, n, radius)
+    labels = merge_small(labels, lab[..., 0], n, min_area)
     counts = np.bincount(labels.ravel(), minlength=n)
     means = (
         np.stack([np.bincount(labels.ravel(), flat[:, c], n) for c in range(3)], 1)
         / np.maximum(counts, 1)[:, None]
     )
     return labels, means, is_bg
-
-
-def polygonize(index: np.ndarray, epsilon: float) -> np.ndarray:
-    """The label map redrawn as straight-edged polygons: each connected piece's outline simplified by
-    Douglas-Peucker (`epsilon` px) and filled largest first, so small pieces lie on top and nothing is
-    left unpainted. Low-poly art reads as facets: blobby segment outlines become angular shapes."""
-    if epsilon <= 0:
-        return index
-    pieces = []
-    for i in np.unique(index):
-        contours, hier = cv2.findContours(
-            (index == i).astype(np.uint8), cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE
-        )
-        for c, hh in zip(contours, hier[0], strict=True):
-            if hh[3] >= 0:  # a hole: filled by whatever lies inside it, drawn later as its own piece
-                continue
-            poly = cv2.approxPolyDP(c, epsilon, True)
-            if len(poly) < 3:
-                poly = c
-            pieces.append((cv2.contourArea(c), int(i), poly))
-    out = np.ascontiguousarray(index, np.int32)
-    for _, i, poly in sorted(pieces, key=lambda t: -t[0]):
-        cv2.fillPoly(out, [poly], int(i))
-    return out.astype(index.dtype)

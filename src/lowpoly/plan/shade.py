@@ -24,10 +24,10 @@ import numpy as np
 from ..color.space import srgb_to_oklab
 from .assign import CHROMA_WEIGHT, HUE_WEIGHT
 
-FAMILY = 0.18  # largest chroma-and-hue difference (weighted Oklab) between two tones of one ramp
+FAMILY = 0.12  # largest chroma-and-hue difference (weighted Oklab) between two tones of one ramp
 RAMP_STEP = (0.04, 0.32)  # lightness difference a ramp neighbour may have from its color
-SUBJECT_SWITCH = 0.3  # share of the step to a ramp neighbour a face's lightness must reach to take it
-BACKGROUND_SWITCH = 0.6  # the same for the background: it is shaded sparingly
+SUBJECT_SWITCH = 0.55  # share of the step to a ramp neighbour a face's lightness must reach to take it
+BACKGROUND_SWITCH = 0.95  # the same for the background: it is shaded sparingly
 
 
 def _hue_chroma2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
