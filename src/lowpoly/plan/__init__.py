@@ -92,6 +92,16 @@ class Plan:
         hit = np.bincount(ids[ok], weights=feat[ok], minlength=mesh.n_faces)
         return hit > share * np.maximum(total, 1)
 
+    def face_subject(self, mesh) -> np.ndarray:
+        """(F,) bool: faces of `mesh` (over the plan's left part when narrower) mostly on the subject."""
+        from ..render.raster import face_ids
+
+        ids = face_ids(mesh, self.index.shape[1], self.index.shape[0]).ravel()
+        ok = ids >= 0
+        total = np.bincount(ids[ok], minlength=mesh.n_faces)
+        hit = np.bincount(ids[ok], weights=self.subject.ravel()[ok], minlength=mesh.n_faces)
+        return hit > 0.5 * np.maximum(total, 1)
+
     def face_index(self, mesh) -> np.ndarray:
         """(F,) the plan's majority palette index over each face's pixels of `mesh` (same size as the plan)."""
         from ..render.raster import face_ids
