@@ -13,6 +13,9 @@ in a Mesh. Layout:
   entries of changed edges are skipped when popped ("lazy invalidation"); an entry whose versions still
   match is re-evaluated when popped (a neighbour may have moved, changing which placements pass the checks)
   and pushed back if its cost went up.
+- The inner kernels take their arrays bundled in four tuples that `collapse_to` builds once: ``mesh`` (P,
+  faces, falive, valive, K, side, fixed), ``stars`` (start, count, refs), ``scratch`` (mark, tag, out) and
+  ``rules`` (W, H, safe, amin2, min_angle, fallback; rebuilt when the thresholds are relaxed).
 """
 
 from __future__ import annotations
@@ -174,35 +177,17 @@ def _star_faces(v, start, count, refs, faces, falive, out):
 
 
 @njit(cache=True)
-def _evaluate(
-    u,
-    w,
-    P,
-    faces,
-    falive,
-    valive,
-    K,
-    side,
-    fixed,
-    start,
-    count,
-    refs,
-    mark,
-    tag,
-    W,
-    H,
-    safe,
-    amin2,
-    min_angle,
-    fallback,
-    out,
-):
+def _evaluate(u, w, mesh, stars, scratch, rules):
     """Cost and placement of collapsing edge (u, w).
 
     Returns (cost, n_shared_faces) with the placement in out[0:2]; cost is +inf when the collapse is not
     allowed (not an edge, both ends fixed, leaves a side, breaks the link condition, or — when `safe` —
     every candidate placement inverts or degenerates a face of the one-ring). Without `fallback` only the
     quadric's optimum is a candidate (libigl's qslim), and a singular quadric makes the edge +inf."""
+    P, faces, falive, valive, K, side, fixed = mesh
+    start, count, refs = stars
+    mark, tag, out = scratch
+    W, H, safe, amin2, min_angle, fallback = rules
     inf = np.inf
     if not (valive[u] and valive[w]) or u == w:
         return inf, 0
@@ -366,32 +351,11 @@ def _compact(start, count, refs, faces, falive, valive):
 
 
 @njit(cache=True)
-def _push_vertex_edges(
-    heap,
-    v,
-    P,
-    faces,
-    falive,
-    valive,
-    K,
-    side,
-    fixed,
-    start,
-    count,
-    refs,
-    mark,
-    tag,
-    version,
-    W,
-    H,
-    safe,
-    amin2,
-    min_angle,
-    fallback,
-    only_upper,
-    out,
-):
+def _push_vertex_edges(heap, v, mesh, stars, scratch, rules, version, only_upper):
     """Evaluate and push every edge (v, n) around v (only n > v when `only_upper`)."""
+    faces, falive = mesh[1], mesh[2]
+    start, count, refs = stars
+    mark, tag = scratch[0], scratch[1]
     nbr = np.empty(3 * count[v], np.int64)
     nn = 0
     tag[0] += 2
@@ -413,29 +377,7 @@ def _push_vertex_edges(
         x = nbr[a]
         if only_upper and x < v:
             continue
-        c, ns = _evaluate(
-            v,
-            x,
-            P,
-            faces,
-            falive,
-            valive,
-            K,
-            side,
-            fixed,
-            start,
-            count,
-            refs,
-            mark,
-            tag,
-            W,
-            H,
-            safe,
-            amin2,
-            min_angle,
-            fallback,
-            out,
-        )
+        c, ns = _evaluate(v, x, mesh, stars, scratch, rules)
         if c < np.inf:
             heapq.heappush(heap, (c, v, x, version[v], version[x]))
             pushed += 1
@@ -463,6 +405,11 @@ def collapse_to(
     mark = np.zeros(V, np.int64)
     tag = np.zeros(1, np.int64)
     out = np.zeros(2)
+    # the kernel's arguments, bundled: the mesh arrays, the star pool, scratch space, the collapse rules
+    mesh = (P, faces, falive, valive, K, side, fixed)
+    stars = (start, count, refs)
+    scratch = (mark, tag, out)
+    rules = (float(W), float(H), safe, float(amin2), float(min_angle), fallback)
     heap = [(0.0, 0, 0, 0, 0)]
     heap.pop()
     nalive = 0
@@ -477,17 +424,14 @@ def collapse_to(
             nside += 1
     ncoll = 0
     relaxed = False
-    cur_min_angle = min_angle
-    cur_amin2 = amin2
     need_rebuild = True
     progressed = True
     while nalive > target:
         if need_rebuild:
             if not progressed:
                 # a full rebuild found nothing to collapse: drop the quality thresholds once, then give up
-                if cur_min_angle > 0.0 or cur_amin2 > eps2:
-                    cur_min_angle = 0.0
-                    cur_amin2 = eps2
+                if rules[4] > 0.0 or rules[3] > eps2:
+                    rules = (float(W), float(H), safe, float(eps2), 0.0, fallback)
                     relaxed = True
                 else:
                     return STUCK, ncoll, relaxed
@@ -495,31 +439,7 @@ def collapse_to(
             heap.pop()
             for v in range(V):
                 if valive[v]:
-                    _push_vertex_edges(
-                        heap,
-                        v,
-                        P,
-                        faces,
-                        falive,
-                        valive,
-                        K,
-                        side,
-                        fixed,
-                        start,
-                        count,
-                        refs,
-                        mark,
-                        tag,
-                        version,
-                        W,
-                        H,
-                        safe,
-                        cur_amin2,
-                        cur_min_angle,
-                        fallback,
-                        True,
-                        out,
-                    )
+                    _push_vertex_edges(heap, v, mesh, stars, scratch, rules, version, True)
             need_rebuild = False
             progressed = False
         if len(heap) == 0:
@@ -528,29 +448,7 @@ def collapse_to(
         c0, u, w, vu, vw = heapq.heappop(heap)
         if not (valive[u] and valive[w]) or version[u] != vu or version[w] != vw:
             continue  # stale: an end changed since this entry was pushed
-        c, ns = _evaluate(
-            u,
-            w,
-            P,
-            faces,
-            falive,
-            valive,
-            K,
-            side,
-            fixed,
-            start,
-            count,
-            refs,
-            mark,
-            tag,
-            W,
-            H,
-            safe,
-            cur_amin2,
-            cur_min_angle,
-            fallback,
-            out,
-        )
+        c, ns = _evaluate(u, w, mesh, stars, scratch, rules)
         if c == np.inf:
             continue  # no longer allowed (a neighbour moved); it comes back when an end changes
         if c > c0 * (1.0 + 1e-9) + 1e-300:
@@ -610,31 +508,7 @@ def collapse_to(
         version[s] += 1
         ncoll += 1
         progressed = True
-        _push_vertex_edges(
-            heap,
-            s,
-            P,
-            faces,
-            falive,
-            valive,
-            K,
-            side,
-            fixed,
-            start,
-            count,
-            refs,
-            mark,
-            tag,
-            version,
-            W,
-            H,
-            safe,
-            cur_amin2,
-            cur_min_angle,
-            fallback,
-            False,
-            out,
-        )
+        _push_vertex_edges(heap, s, mesh, stars, scratch, rules, version, False)
         # the ring edges (x, y) of faces (s, x, y): the merge changed their link condition (and, in safe
         # mode, their one-ring geometry), so an edge dropped earlier as not allowed may be allowed now
         for i in range(start[s], start[s] + count[s]):
@@ -642,29 +516,7 @@ def collapse_to(
             for k in range(3):
                 if faces[f, k] == s:
                     x, y = faces[f, (k + 1) % 3], faces[f, (k + 2) % 3]
-                    c, _ = _evaluate(
-                        x,
-                        y,
-                        P,
-                        faces,
-                        falive,
-                        valive,
-                        K,
-                        side,
-                        fixed,
-                        start,
-                        count,
-                        refs,
-                        mark,
-                        tag,
-                        W,
-                        H,
-                        safe,
-                        cur_amin2,
-                        cur_min_angle,
-                        fallback,
-                        out,
-                    )
+                    c, _ = _evaluate(x, y, mesh, stars, scratch, rules)
                     if c < np.inf:
                         heapq.heappush(heap, (c, x, y, version[x], version[y]))
     return OK, ncoll, relaxed

@@ -476,28 +476,16 @@ def _cached_error(a, b, c, px, py, lv, band, work, col, table):
 
 
 @njit(cache=True)
-def _evaluate(
-    v,
-    px,
-    py,
-    tri,
-    terr,
-    vtri,
-    vdeg,
-    is_border,
-    lv,
-    band,
-    increment,
-    pend,
-    pend_err,
-    pend_n,
-    work,
-    poly,
-    col,
-    table,
-):
+def _evaluate(v, mesh, lv, rules, pending, scratch, table):
     """Cost of removing v (Eq. 2): the error of its re-triangulated hole, minus the error there now when
-    `increment`. The new triangles and their errors are kept in pend* for when v is removed."""
+    `increment`. The new triangles and their errors are kept in pend* for when v is removed.
+
+    The arguments are bundled as `thin` builds them: ``mesh = (px, py, tri, terr, vtri, vdeg, is_border)``,
+    ``rules = (band, increment)``, ``pending = (pend, pend_err, pend_n)``, ``scratch = (work, poly, col)``."""
+    px, py, tri, terr, vtri, vdeg, is_border = mesh
+    band, increment = rules
+    pend, pend_err, pend_n = pending
+    work, poly, col = scratch
     A, B, P, score = work[3], work[4], work[5], work[6]
     m = _link(v, tri, vtri, vdeg, is_border, poly, A, B)
     if m < 3:
@@ -607,6 +595,11 @@ def thin(
     pend_n = np.zeros(nv, np.int64)
     poly = np.empty(CAP + 1, np.int64)
     stamp = np.zeros(nv, np.int64)
+    # `_evaluate`'s arguments, bundled (lv and table are tuples too, rebuilt or reset at each level)
+    mesh = (px, py, tri, terr, vtri, vdeg, is_border)
+    rules = (band, increment)
+    pending = (pend, pend_err, pend_n)
+    scratch = (work, poly, col)
     alive = np.ones(nv, np.bool_)
     n_alive = nv
     hcap = 16 * nv + 16
@@ -616,26 +609,7 @@ def thin(
     size = 0
     for v in range(nv):
         if not locked[v]:
-            c = _evaluate(
-                v,
-                px,
-                py,
-                tri,
-                terr,
-                vtri,
-                vdeg,
-                is_border,
-                lv,
-                band,
-                increment,
-                pend,
-                pend_err,
-                pend_n,
-                work,
-                poly,
-                col,
-                table,
-            )
+            c = _evaluate(v, mesh, lv, rules, pending, scratch, table)
             size = _heap_push(hc, hv, hs, size, _scaled(c, vweight[v]), v, 0)
     order = np.empty(nv, np.int64)
     costs = np.empty(nv)
@@ -657,26 +631,7 @@ def thin(
             for v in range(nv):
                 if alive[v] and not locked[v]:
                     stamp[v] += 1
-                    c = _evaluate(
-                        v,
-                        px,
-                        py,
-                        tri,
-                        terr,
-                        vtri,
-                        vdeg,
-                        is_border,
-                        lv,
-                        band,
-                        increment,
-                        pend,
-                        pend_err,
-                        pend_n,
-                        work,
-                        poly,
-                        col,
-                        table,
-                    )
+                    c = _evaluate(v, mesh, lv, rules, pending, scratch, table)
                     size = _heap_push(hc, hv, hs, size, _scaled(c, vweight[v]), v, stamp[v])
             continue
         c, v, s, size = _heap_pop(hc, hv, hs, size)
@@ -734,26 +689,7 @@ def thin(
             if locked[u]:
                 continue
             stamp[u] += 1
-            cu = _evaluate(
-                u,
-                px,
-                py,
-                tri,
-                terr,
-                vtri,
-                vdeg,
-                is_border,
-                lv,
-                band,
-                increment,
-                pend,
-                pend_err,
-                pend_n,
-                work,
-                poly,
-                col,
-                table,
-            )
+            cu = _evaluate(u, mesh, lv, rules, pending, scratch, table)
             size = _heap_push(hc, hv, hs, size, _scaled(cu, vweight[u]), u, stamp[u])
         if table[3][0] > n_cached_max:  # a full table probes slowly: start it afresh
             keys[:] = -1
