@@ -1,8 +1,8 @@
 """Benchmark: the numba kernels alone — edge-collapse simplification (`lowpoly.simplify`) and the thinning
 ranking (`lowpoly.thinning.rank`) — on fixed inputs, for comparing a change against the code before it.
 
-Run: ``PYTHONPATH=src python -m benchmarks.bench_kernels [--repeat N]``. Prints one line per kernel with
-the median wall seconds of N runs (kernels compiled or loaded from the cache beforehand). To compare two
+Run: ``PYTHONPATH=src python -m benchmarks.bench_kernels [--repeat N]``. Prints one JSON line: per kernel the
+median wall and CPU seconds of N runs (kernels compiled or loaded from the cache beforehand). To compare two
 trees, run it alternately from each in the same session and compare medians.
 """
 
@@ -29,13 +29,16 @@ def _image(side: int = 512) -> np.ndarray:
     return resize(img, w, h)
 
 
-def _median(fn, repeat: int) -> float:
-    times = []
+def _median(fn, repeat: int) -> dict[str, float]:
+    """Median wall and CPU seconds of this process over `repeat` calls (the CPU time moves less than the
+    wall time when other jobs share the cores)."""
+    wall, cpu = [], []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return {"wall": statistics.median(wall), "cpu": statistics.median(cpu)}
 
 
 def cases(img: np.ndarray) -> dict:

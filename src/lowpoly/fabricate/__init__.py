@@ -1,6 +1,6 @@
 """Fabrication: turn any valid mesh into files a maker uses directly, at a physical size (ALPS, Sec. 5).
 
-One module per kind, registered by name in `KINDS`: ``mosaic`` (stained glass, marquetry, laser-cut pieces),
+One module per kind, registered by name in `KINDS` (`lowpoly.fabricate.registry`): ``mosaic`` (stained glass, marquetry, laser-cut pieces),
 ``stencil``, ``patchwork``, ``embroidery`` and ``crochet``. Each module has a pure ``plan(mesh, width_mm, …)``
 (geometry and counts, for tests and Python users) and a ``write(plan, folder)`` that writes the files.
 `fabricate` checks the input, runs a kind into a temporary folder and moves it into place only when every
@@ -25,40 +25,12 @@ import numbers
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..methods.registry import Option
-
-
-@dataclass(frozen=True)
-class Kind:
-    name: str
-    run: Callable  # run(mesh, width_mm, folder, *, image=None, **options) -> report dict
-    summary: str
-    options: tuple[Option, ...] = field(default_factory=tuple)
-
-
-KINDS: dict[str, Kind] = {}
-
-
-def register(name: str, summary: str, options=()):
-    """Decorator: register ``run(mesh, width_mm, folder, *, image, **options) -> dict`` as kind `name`."""
-
-    def wrap(run):
-        KINDS[name] = Kind(name, run, summary, tuple(options))
-        return run
-
-    return wrap
-
-
-def get_kind(name: str) -> Kind:
-    if name not in KINDS:
-        raise InputError(f"unknown fabrication kind {name!r}: choose one of {', '.join(KINDS)}")
-    return KINDS[name]
+from . import crochet, embroidery, mosaic, patchwork, stencil  # noqa: F401  (each registers its kind)
+from .registry import KINDS, Kind, get_kind, register
 
 
 def check_width(width_mm) -> float:
@@ -168,11 +140,5 @@ def fabricate(mesh, kind: str, width_mm: float, out_dir=None, image=None, **opti
         raise
     return report
 
-
-from . import crochet, embroidery, mosaic, patchwork, stencil  # noqa: E402,F401  (register the kinds)
-
-_ORDER = ("mosaic", "stencil", "patchwork", "embroidery", "crochet")  # as in the paper's Sec. 5 and the docs
-for _name in sorted(KINDS, key=lambda n: _ORDER.index(n) if n in _ORDER else len(_ORDER)):
-    KINDS[_name] = KINDS.pop(_name)
 
 __all__ = ["KINDS", "Kind", "fabricate", "get_kind", "register"]

@@ -35,10 +35,10 @@ import numpy as np
 from ..color.palette import Palette, parse_hex
 from ..errors import InputError
 from ..mesh import Mesh
-from ..methods.registry import Option
+from ..options import Option
 from . import common as C
-from . import register
 from .crochet_pattern import MIN_ROWS, MIN_STITCHES, PiecePattern, piece_pattern, yarn_cm
+from .registry import register
 
 GAUGE = 20.0  # single crochet stitches per 10 cm (the 0.5 cm stitch of the tapestry comparison)
 

@@ -43,9 +43,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..mesh import Mesh
-from ..methods.registry import Option
+from ..options import Option
 from . import common as C
-from . import register
+from .registry import register
 
 HOOPS = {  # inner sewing field in mm (common machine hoops)
     "4x4": (100.0, 100.0),

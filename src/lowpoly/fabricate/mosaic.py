@@ -35,9 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from ..mesh import Mesh
-from ..methods.registry import Option
+from ..options import Option
 from . import common as C
-from . import register
+from .registry import register
 
 HAIRLINE_MM = 0.0254
 

@@ -38,9 +38,9 @@ import shapely
 
 from ..errors import InputError
 from ..mesh import Mesh
-from ..methods.registry import Option
+from ..options import Option
 from . import common as C
-from . import register
+from .registry import register
 
 PAGES = {"a4": (210.0, 297.0), "letter": (215.9, 279.4)}
 PDF_MARGIN_MM = 10.0

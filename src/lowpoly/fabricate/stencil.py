@@ -31,10 +31,10 @@ import shapely
 
 from ..errors import InputError
 from ..mesh import Mesh
-from ..methods.registry import Option
+from ..options import Option
 from . import common as C
-from . import register
 from .mosaic import CUT_COLOR, HAIRLINE_MM, _color
+from .registry import register
 
 
 @dataclass

@@ -4,6 +4,6 @@ Importing this package registers every built-in method in `METHODS` (each module
 """
 
 from . import alps, artistic, delaunay, gh98, lawonn, thinning  # noqa: F401
-from .registry import METHODS, Method, Option, get_method, register
+from .registry import METHODS, Coloring, Method, Option, get_method, register, register_mesh
 
-__all__ = ["METHODS", "Method", "Option", "get_method", "register"]
+__all__ = ["METHODS", "Coloring", "Method", "Option", "get_method", "register", "register_mesh"]

@@ -360,6 +360,8 @@ def _alps(
     ),
     default_stat="mean",
 )
-def run(image, faces, *, palette=None, colors="argmax", rng, progress=False, stat="mean", **options):
+def run(image, faces, coloring, rng, progress, **options):
     options = guidance_options(image, options, rng)  # --guidance sds ...: models loaded and checked here
-    return alps(image, faces, palette=palette, colors=colors, rng=rng, progress=progress, **options)
+    return alps(
+        image, faces, palette=coloring.palette, colors=coloring.colors, rng=rng, progress=progress, **options
+    )

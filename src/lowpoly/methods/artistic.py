@@ -410,12 +410,9 @@ def _check(eta, lam, iterations, noise, saturation, points, max_constrained):
 def run(
     image,
     faces,
-    *,
-    palette=None,
-    colors="argmax",
+    coloring,
     rng,
-    progress=False,
-    stat="band",
+    progress,
     eta=0.02,
     lam=0.7,
     iterations=10,
@@ -436,7 +433,8 @@ def run(
     if geo is not image:
         mesh = mesh.scaled(wid, hgt)
     # the band statistic through the compiled path (same colors as face_colors(..., "band"), ~2× faster)
+    stat, palette = coloring.stat, coloring.palette
     cols = band_colors(mesh, image) if stat == "band" else face_colors(mesh, image, stat)
     cols = post_colors(cols, rng, noise, saturation)
-    cols, idx = apply_palette(cols, palette, colors)
+    cols, idx = apply_palette(cols, palette, coloring.colors)
     return mesh.replace(colors=cols, palette=palette if idx is not None else None, palette_index=idx)

@@ -19,11 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..color.faces import color_mesh
 from ..mesh import Mesh
 from ..sampling import border_count, border_points, edge_map, image_signature, sample_points
 from ..triangulate import delaunay
-from .registry import Option, register
+from .registry import Option, register_mesh
 
 
 def point_budget(width: float, height: float, faces: int) -> tuple[int, int]:
@@ -50,7 +49,7 @@ def delaunay_mesh(
     return Mesh(pts, delaunay(pts), wid, hgt)
 
 
-@register(
+@register_mesh(
     "delaunay",
     "weighted random points + border points, Delaunay, face colors (fast baseline)",
     options=(
@@ -60,17 +59,5 @@ def delaunay_mesh(
         Option("--floor", "floor", float, 0.15, "uniform share of the density, so flat areas get points"),
     ),
 )
-def run(
-    image,
-    faces,
-    *,
-    palette=None,
-    colors="argmax",
-    rng,
-    progress=False,
-    stat="mean",
-    edge_weight=0.5,
-    floor=0.15,
-):
-    mesh = delaunay_mesh(image, faces, rng, edge_weight, floor)
-    return color_mesh(mesh, image, stat, palette, colors)
+def run(image, faces, rng, progress, edge_weight=0.5, floor=0.15):
+    return delaunay_mesh(image, faces, rng, edge_weight, floor)

@@ -28,11 +28,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..color.faces import color_mesh, face_colors
+from ..color.faces import face_colors
 from ..errors import InputError
 from ..mesh import Mesh
 from ..simplify import simplify
-from .registry import Option, register
+from .registry import Option, register_mesh
 
 COLOR_SCALE = 1.0  # (x, y) in pixels, colors in [0, 1]: the plain (x, y, r, g, b) a qslim user passes
 
@@ -79,7 +79,7 @@ def gh98_mesh(
     return out.replace(colors=face_colors(out, img, "mean"))
 
 
-@register(
+@register_mesh(
     "gh98",
     "Garland-Heckbert 1998: pixel-grid mesh simplified by color-quadric edge collapse (baseline; inversion "
     "checks on so the result is valid)",
@@ -100,18 +100,7 @@ def gh98_mesh(
         ),
     ),
 )
-def run(
-    image,
-    faces,
-    *,
-    palette=None,
-    colors="argmax",
-    rng,
-    progress=False,
-    stat="mean",
-    cell=None,
-    color_scale=COLOR_SCALE,
-):
+def run(image, faces, rng, progress, cell=None, color_scale=COLOR_SCALE):
     if cell is None:
         # a 2-px grid is 4x faster to simplify than a 1-px one at the same F; refine it only where the
         # face count needs a finer start
@@ -119,5 +108,4 @@ def run(
         cell = 2.0
         while cell > 0.25 and 2 * np.ceil(w / cell) * np.ceil(h / cell) < 4 * faces:
             cell /= 2
-    mesh = gh98_mesh(image, faces, safe=True, cell=cell, color_scale=color_scale)
-    return color_mesh(mesh, image, stat, palette, colors)
+    return gh98_mesh(image, faces, safe=True, cell=cell, color_scale=color_scale)

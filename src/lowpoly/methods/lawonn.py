@@ -46,13 +46,12 @@ import numpy as np
 from numba import njit
 
 from .. import geometry
-from ..color.faces import color_mesh
 from ..errors import InputError
 from ..mesh import Mesh
 from ..render.raster import face_ids
 from ..triangulate import orient
 from .delaunay import delaunay_mesh
-from .registry import Option, register
+from .registry import Option, register_mesh
 
 
 # -- per-face colors and errors -------------------------------------------------------------------------
@@ -428,7 +427,7 @@ def plain_overlaps(image: np.ndarray, faces: int, rng: np.random.Generator, **op
     }
 
 
-@register(
+@register_mesh(
     "lawonn",
     "Stylized Image Triangulation (Lawonn & Günther 2019): gradient descent on the color error, "
     "splits, flips",
@@ -453,22 +452,8 @@ def plain_overlaps(image: np.ndarray, faces: int, rng: np.random.Generator, **op
         ),
     ),
 )
-def run(
-    image,
-    faces,
-    *,
-    palette=None,
-    colors="argmax",
-    rng,
-    progress=False,
-    stat="mean",
-    iterations=80,
-    step=3.0,
-    smooth=0.02,
-    tolerance=None,
-    flips="energy",
-):
-    mesh = lawonn_mesh(
+def run(image, faces, rng, progress, iterations=80, step=3.0, smooth=0.02, tolerance=None, flips="energy"):
+    return lawonn_mesh(
         image,
         faces,
         rng,
@@ -479,4 +464,3 @@ def run(
         flips=flips,
         progress=progress,
     )
-    return color_mesh(mesh, image, stat, palette, colors)

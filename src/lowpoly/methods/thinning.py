@@ -109,12 +109,9 @@ def _ranking(image, faces, points, n_superpixels, **kw):
 def run(
     image,
     faces,
-    *,
-    palette=None,
-    colors="argmax",
-    rng=None,
-    progress=False,
-    stat="band",
+    coloring,
+    rng,
+    progress,
     points=None,
     contrast=0.0,
     weights=None,
@@ -129,6 +126,7 @@ def run(
     if weight_mode not in ("keep", "scale", "rank"):
         raise InputError(f"unknown weight mode {weight_mode!r}: use keep, scale or rank")
     at_rank = weights if weight_mode == "rank" else None
+    stat = coloring.stat
     ranking = _ranking(image, faces, points, n_superpixels, criterion=criterion, stat=stat, weights=at_rank)
     at_mesh = None if weight_mode == "rank" else weights
     mode = "keep" if weight_mode == "rank" else weight_mode
@@ -139,6 +137,6 @@ def run(
         weights=at_mesh,
         weight_mode=mode,
         stat=stat,
-        palette=palette,
-        colors=colors,
+        palette=coloring.palette,
+        colors=coloring.colors,
     )
