@@ -89,3 +89,38 @@ def test_scaled_keeps_border_exact():
 def test_colors_must_match_faces(grid):
     with pytest.raises(ValueError):
         Mesh(grid.vertices, grid.faces, 6, 4, colors=np.zeros((3, 3)))
+
+
+def test_cached_arrays_are_read_only():
+    m = Mesh([[0, 0], [4, 0], [4, 3], [0, 3]], [[0, 1, 2], [0, 2, 3]], 4, 3)
+    for name in (
+        "areas",
+        "angles",
+        "edge_lengths",
+        "centroids",
+        "edges",
+        "edge_faces",
+        "face_adjacency",
+        "boundary_edges",
+        "boundary_vertices",
+        "fairness",
+    ):
+        a = getattr(m, name)
+        with pytest.raises(ValueError, match="read-only"):
+            a[0] = 0
+    assert m.areas.tolist() == [6.0, 6.0]  # the cache is as computed
+
+
+def test_edges_and_edge_faces_compute_unique_edges_once(monkeypatch):
+    from lowpoly import geometry
+
+    calls = []
+    real = geometry.unique_edges
+    monkeypatch.setattr(geometry, "unique_edges", lambda f: calls.append(1) or real(f))
+    m = Mesh([[0, 0], [4, 0], [4, 3], [0, 3]], [[0, 1, 2], [0, 2, 3]], 4, 3)
+    edges, sides = m.edges, m.edge_faces
+    m.boundary_edges, m.face_adjacency, m.problems()
+    assert len(calls) == 1
+    assert edges.tolist() == [[0, 1], [0, 2], [0, 3], [1, 2], [2, 3]]
+    assert sides.tolist() == [[0, -1], [0, 1], [1, -1], [0, -1], [1, -1]]
+    assert m.face_adjacency.tolist() == [[0, 1]]

@@ -73,11 +73,12 @@ def unique_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return edges, inverse.reshape(-1), counts
 
 
-def edge_faces(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def edge_faces(faces: np.ndarray, unique: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Undirected edges (E×2) and the faces on each side (E×2, −1 where the edge is on the boundary).
 
-    Only meaningful on a manifold mesh (each edge used once or twice)."""
-    edges, inverse, counts = unique_edges(faces)
+    Only meaningful on a manifold mesh (each edge used once or twice). `unique` is ``unique_edges(faces)``
+    when the caller has it already."""
+    edges, inverse, counts = unique_edges(faces) if unique is None else unique
     face_of_half = np.repeat(np.arange(len(faces)), 3)
     order = np.argsort(inverse, kind="stable")
     sides = np.full((len(edges), 2), -1, dtype=np.int64)

@@ -43,6 +43,19 @@ def _frozen(a: np.ndarray | None, dtype) -> np.ndarray | None:
     return a
 
 
+def _cached(fn):
+    """A cached property whose array is read-only, like the primary arrays: ``m.areas[0] = 0`` raises
+    instead of silently corrupting the cache."""
+
+    def get(self):
+        a = fn(self)
+        a.setflags(write=False)
+        return a
+
+    get.__doc__, get.__name__ = fn.__doc__, fn.__name__
+    return cached_property(get)
+
+
 class Mesh:
     """A planar triangle mesh with flat per-face colors over the image rectangle."""
 
@@ -144,49 +157,59 @@ class Mesh:
         return to_shapely(self)
 
     # -- derived geometry (cached) -----------------------------------------------------------------------
-    @cached_property
+    @_cached
     def areas(self) -> np.ndarray:
         """Signed face areas in px² (positive for valid faces)."""
         return geometry.signed_areas(self.vertices, self.faces)
 
-    @cached_property
+    @_cached
     def angles(self) -> np.ndarray:
         """F×3 corner angles in radians."""
         return geometry.angles(self.vertices, self.faces)
 
-    @cached_property
+    @_cached
     def edge_lengths(self) -> np.ndarray:
         return geometry.edge_lengths(self.vertices, self.faces)
 
-    @cached_property
+    @_cached
     def centroids(self) -> np.ndarray:
         return self.vertices[self.faces].mean(axis=1)
 
     @cached_property
+    def _unique_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`geometry.unique_edges` once for `edges`, `edge_faces`, `boundary_edges` and `problems`."""
+        out = geometry.unique_edges(self.faces)
+        for a in out:
+            a.setflags(write=False)
+        return out
+
+    @_cached
     def edges(self) -> np.ndarray:
         """E×2 undirected edges (sorted vertex pairs)."""
-        return geometry.unique_edges(self.faces)[0]
+        return self._unique_edges[0]
 
-    @cached_property
+    @_cached
     def edge_faces(self) -> np.ndarray:
         """E×2 faces on each side of `edges` (−1 on the boundary)."""
-        return geometry.edge_faces(self.faces)[1]
+        return geometry.edge_faces(self.faces, self._unique_edges)[1]
 
-    @cached_property
+    @_cached
     def face_adjacency(self) -> np.ndarray:
         """K×2 pairs of faces sharing an edge."""
-        return geometry.face_adjacency(self.faces)
+        sides = self.edge_faces
+        return sides[sides[:, 1] >= 0]
 
-    @cached_property
+    @_cached
     def boundary_edges(self) -> np.ndarray:
         """Directed boundary half-edges."""
-        return geometry.boundary_edges(self.faces)
+        _, inverse, counts = self._unique_edges
+        return geometry.directed_edges(self.faces)[counts[inverse] == 1]
 
-    @cached_property
+    @_cached
     def boundary_vertices(self) -> np.ndarray:
         return np.unique(self.boundary_edges)
 
-    @cached_property
+    @_cached
     def fairness(self) -> np.ndarray:
         """Per-face fairness 4·√3·area/(a²+b²+c²)."""
         return geometry.fairness(self.vertices, self.faces)
@@ -227,7 +250,7 @@ class Mesh:
         if len(tiny):
             out.append(f"{len(tiny)} faces with area <= {thr:.3g} px² (first: {tiny[:5].tolist()})")
         half = geometry.directed_edges(self.faces)
-        edges, inverse, counts = geometry.unique_edges(self.faces)
+        edges, inverse, counts = self._unique_edges
         if np.any(counts > 2):
             out.append(f"{int((counts > 2).sum())} non-manifold edges (used by more than two faces)")
         dup = len(np.unique(half, axis=0)) != len(half)
