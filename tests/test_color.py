@@ -137,3 +137,13 @@ def test_matched_palette_spans_the_palette_lightness():
     assert m.nearest(img[10:].reshape(-1, 3)).tolist() == [1] * 100
     # a flat image (no lightness range) is left as plain nearest
     assert pal.matched(np.full((4, 4, 3), 0.3)).source_range is None
+
+
+def test_the_one_hex_parser():
+    from lowpoly.color.palette import hex_bytes, is_hex, parse_hex
+
+    assert hex_bytes("#ff8800").tolist() == [255, 136, 0] and hex_bytes("f80").tolist() == [255, 136, 0]
+    assert np.array_equal(parse_hex(" #FF8800 "), np.array([255, 136, 0]) / 255.0)
+    assert is_hex("#abc") and is_hex("a0b1c2") and not is_hex("#abcd") and not is_hex(" #abc")
+    with pytest.raises(InputError, match="malformed hex color"):
+        hex_bytes("#ff88zz")

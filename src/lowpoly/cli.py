@@ -414,7 +414,9 @@ def _add_palettes(sub) -> None:
 def _swatch(hx: str, color: bool) -> str:
     if not color:
         return hx
-    r, g, b = (int(hx[i : i + 2], 16) for i in (1, 3, 5))
+    from .color.palette import hex_bytes
+
+    r, g, b = hex_bytes(hx).tolist()
     return f"\x1b[48;2;{r};{g};{b}m   \x1b[0m"
 
 

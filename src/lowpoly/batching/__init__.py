@@ -156,7 +156,9 @@ def run_batch(
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
         raise InputError(f"--retries must be a whole number >= 0, got {retries!r}")
     if dask_return and not dask:
-        raise InputError("--dask-return is for --dask ADDRESS|local; local workers write the files themselves")
+        raise InputError(
+            "--dask-return is for --dask ADDRESS|local; local workers write the files themselves"
+        )
     executor = _executor(dask)
     jobs = make_jobs(inputs, sweeps, _check_export(export), out_dir=out)
     summary = {"jobs": len(jobs), "done": 0, "failed": 0, "skipped": 0, "seconds": 0.0, "manifest": None}
@@ -202,7 +204,9 @@ def _executor(dask):
     if not dask:
         from .local import run_local
 
-        return lambda jobs, out, on_result, workers, retries, *_: run_local(jobs, out, on_result, workers, retries)
+        return lambda jobs, out, on_result, workers, retries, *_: run_local(
+            jobs, out, on_result, workers, retries
+        )
     try:
         from .cluster import run_dask
     except ImportError:
@@ -219,7 +223,9 @@ def _check_export(export: dict) -> dict:
     fmts = [f.strip().lower().lstrip(".") for f in (fmts.split(",") if isinstance(fmts, str) else fmts)]
     bad = [f for f in fmts if f not in FORMATS]
     if bad or not fmts:
-        raise InputError(f"unknown output format {', '.join(bad)!r}: use --format with any of {', '.join(FORMATS)}")
+        raise InputError(
+            f"unknown output format {', '.join(bad)!r}: use --format with any of {', '.join(FORMATS)}"
+        )
     ex["formats"] = list(dict.fromkeys(fmts))
     kind, width = ex.get("fabricate"), ex.get("width_mm")
     if kind is not None or width is not None:

@@ -50,7 +50,6 @@ DEFAULTS = {
 }
 DEFAULT_FACES = 512
 _NAMED_BARE = ("palette", "faces", "method")
-_HEX = re.compile(r"^#?([0-9a-fA-F]{6}|[0-9a-fA-F]{3})$")
 _UNSAFE = re.compile(r"[^A-Za-z0-9.+-]+")
 
 
@@ -77,7 +76,9 @@ class Job:
     key: str  # output path under OUT_DIR without extension, posix
     source: Source
     params: dict[str, Any]  # stylize keyword arguments, method options included (JSON values only)
-    export: dict[str, Any] = field(default_factory=dict)  # seams, png_width, svg_width_mm, fabricate, width_mm
+    export: dict[str, Any] = field(
+        default_factory=dict
+    )  # seams, png_width, svg_width_mm, fabricate, width_mm
     palette: Any = None  # a resolved Palette for palette files, so workers need not see the file
 
     def outputs(self) -> list[str]:
@@ -87,10 +88,12 @@ class Job:
 
 def split_palettes(text: str) -> list[str]:
     """A --palette sweep: comma-separated specs, where a run of hex colors is one palette."""
+    from ..color.palette import is_hex
+
     out: list[str] = []
     hexes: list[str] = []
     for item in (t.strip() for t in text.split(",")):
-        if _HEX.match(item):
+        if is_hex(item):
             hexes.append(item)
             continue
         if hexes:
@@ -219,7 +222,9 @@ def _slug(name: str, value) -> str:
 def _palette_slug(spec: str) -> str:
     if spec.lower().startswith("auto:"):
         return "auto" + spec[5:]
-    if "," in spec or _HEX.match(spec):
+    from ..color.palette import is_hex
+
+    if "," in spec or is_hex(spec):
         digits = [h.strip().lstrip("#").lower() for h in spec.split(",") if h.strip()]
         joined = "-".join(digits)
         return "hex-" + (joined if len(digits) <= 3 else hashlib.sha1(joined.encode()).hexdigest()[:8])

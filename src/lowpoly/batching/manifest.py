@@ -109,11 +109,7 @@ def is_done(row: dict | None, job, out_dir) -> bool:
         and row.get("export") == _jsonable(settings(job))
     )
     outputs = row.get("outputs") or []
-    return (
-        same
-        and set(job.outputs()) <= set(outputs)
-        and all((Path(out_dir) / o).is_file() for o in outputs)
-    )
+    return same and set(job.outputs()) <= set(outputs) and all((Path(out_dir) / o).is_file() for o in outputs)
 
 
 def settings(job) -> dict:

@@ -27,16 +27,25 @@ from .space import oklab_to_srgb, srgb_to_oklab
 _HEX = re.compile(r"^#?([0-9a-fA-F]{6}|[0-9a-fA-F]{3})$")
 
 
-def parse_hex(text: str) -> np.ndarray:
-    """'#rrggbb', 'rrggbb' or '#rgb' → sRGB float triple; InputError otherwise."""
-    t = text.strip()
-    m = _HEX.match(t)
+def is_hex(text: str) -> bool:
+    """Whether `text` is exactly one hex color ('#rrggbb', 'rrggbb' or '#rgb'; no surrounding space)."""
+    return _HEX.match(text) is not None
+
+
+def hex_bytes(text: str) -> np.ndarray:
+    """'#rrggbb', 'rrggbb' or '#rgb' → sRGB uint8 triple; InputError otherwise (the one hex parser)."""
+    m = _HEX.match(text.strip())
     if not m:
         raise InputError(f"malformed hex color {text!r}: expected #rrggbb (e.g. #ff8800)")
     h = m.group(1)
     if len(h) == 3:
         h = "".join(ch * 2 for ch in h)
-    return np.array([int(h[i : i + 2], 16) for i in (0, 2, 4)], dtype=np.float64) / 255.0
+    return np.array([int(h[i : i + 2], 16) for i in (0, 2, 4)], dtype=np.uint8)
+
+
+def parse_hex(text: str) -> np.ndarray:
+    """'#rrggbb', 'rrggbb' or '#rgb' → sRGB float triple in [0, 1]; InputError otherwise."""
+    return hex_bytes(text).astype(np.float64) / 255.0
 
 
 def to_hex(rgb) -> str:

@@ -25,7 +25,7 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 import shapely
 
-from ..color.palette import to_hex
+from ..color.palette import hex_bytes, parse_hex, to_hex
 from ..mesh import Mesh
 
 MM_PER_PT = 25.4 / 72.0
@@ -230,7 +230,7 @@ def svg_text(x: float, y: float, text: str, size: float, fill: str) -> str:
 
 def contrast(hx: str) -> str:
     """Black or white, whichever reads better on `hx`."""
-    r, g, b = (int(hx[i : i + 2], 16) / 255 for i in (1, 3, 5))
+    r, g, b = parse_hex(hx).tolist()
     return "#000000" if 0.299 * r + 0.587 * g + 0.114 * b > 0.55 else "#ffffff"
 
 
@@ -264,7 +264,7 @@ def dxf_layer(doc, name: str, hx: str | None = None) -> str:
     if safe not in doc.layers:
         lay = doc.layers.add(safe)
         if hx:
-            rgb = tuple(int(hx[i : i + 2], 16) for i in (1, 3, 5))
+            rgb = tuple(hex_bytes(hx).tolist())
             lay.color = nearest_aci(rgb)
             lay.rgb = rgb
     return safe

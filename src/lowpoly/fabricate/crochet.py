@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..color.palette import Palette, parse_hex
+from ..color.palette import Palette, hex_bytes, parse_hex
 from ..errors import InputError
 from ..mesh import Mesh
 from ..options import Option
@@ -278,7 +278,7 @@ def _incircle(t: np.ndarray) -> tuple[float, float, float]:
 def tapestry_png(p: CrochetPlan, path: Path, cell: int = 6) -> None:
     from PIL import Image
 
-    pal = np.array([[int(h[i : i + 2], 16) for i in (1, 3, 5)] for h in p.colors], np.uint8)
+    pal = np.array([hex_bytes(h) for h in p.colors], np.uint8)
     img = pal[p.grid]
     rows, cols = p.grid.shape
     cell = max(1, min(cell, 1600 // max(cols, rows, 1)))

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..color.palette import hex_bytes
 from ..errors import InputError
 from ..mesh import Mesh
 from ..options import Option
@@ -540,7 +541,7 @@ def plan(
 
 
 def _luma(hx: str) -> float:
-    r, g, b = (int(hx[i : i + 2], 16) for i in (1, 3, 5))
+    r, g, b = hex_bytes(hx).tolist()
     return 0.299 * r + 0.587 * g + 0.114 * b
 
 

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
+from ..color.palette import parse_hex
 from ..errors import InputError
 from ..mesh import Mesh
 from ..options import Option
@@ -197,7 +198,7 @@ def assembly_svg(pp: PatchworkPlan) -> str:
 def _rgb(hx: str):
     from reportlab.lib.colors import Color
 
-    return Color(*(int(hx[i : i + 2], 16) / 255 for i in (1, 3, 5)))
+    return Color(*parse_hex(hx).tolist())
 
 
 def _path(c, poly, k: float = 1.0):
