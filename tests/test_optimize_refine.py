@@ -120,8 +120,26 @@ def test_without_a_target_image_the_refinement_keeps_the_fields_argmax():
         callback=lambda k, m: seen.append(m.validate().n_faces),
     )
     assert len(seen) == 10
-    m = res.argmax_mesh
+    m = res.hard_mesh
     m.validate()
     bc = torch.tensor(m.centroids / [m.width, m.height], dtype=torch.float32)
-    assert np.array_equal(res.argmax, field.argmax(bc).numpy())
+    assert np.array_equal(res.hard_index, field.argmax(bc).numpy())
     assert not np.array_equal(m.vertices, res.mesh.vertices)  # the refinement moved the vertices
+
+
+def test_result_old_field_names_still_read_with_a_deprecation_warning():
+    import pytest
+
+    from lowpoly.optimize.modes import grid_mesh
+    from lowpoly.optimize.optimizer import Result
+
+    mesh = grid_mesh(8, 8, 8)
+    r = Result(mesh, np.zeros((8, 3)), np.arange(8), [], mesh, np.ones(8, int))
+    for old, new in (
+        ("softmax", "soft_colors"),
+        ("argmax", "hard_index"),
+        ("argmax_mesh", "hard_mesh"),
+        ("field_argmax", "soft_index"),
+    ):
+        with pytest.warns(DeprecationWarning, match=f"Result.{old} is deprecated; use Result.{new}"):
+            assert getattr(r, old) is getattr(r, new)

@@ -285,11 +285,11 @@ def _alps(
     keep = palette is not None
     for mode in ("softmax", "argmax"):
         hard = mode == "argmax"
-        idx = res.argmax if hard else res.field_argmax
+        idx = res.hard_index if hard else res.soft_index
         if hard and the_plan is not None:  # no one-face confetti, except the plan's kept features
-            idx = merge_islands(res.argmax_mesh, idx, keep=the_plan.on_features(res.argmax_mesh))
-        cols = pal.colors[idx] if hard else res.softmax
-        out = (res.argmax_mesh if hard else res.mesh).replace(
+            idx = merge_islands(res.hard_mesh, idx, keep=the_plan.on_features(res.hard_mesh))
+        cols = pal.colors[idx] if hard else res.soft_colors
+        out = (res.hard_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
         )
         if symmetry:

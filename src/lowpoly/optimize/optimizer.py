@@ -24,6 +24,7 @@ Examples
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,17 +50,33 @@ class Weights:
     palette: float = 1e-4
 
 
+def _renamed(old: str, new: str) -> property:
+    def get(self):
+        warnings.warn(f"Result.{old} is deprecated; use Result.{new}", DeprecationWarning, stacklevel=2)
+        return getattr(self, new)
+
+    return property(get, doc=f"Deprecated name of `{new}`.")
+
+
 @dataclass
 class Result:
     """The optimized mesh with its softmax colors, the argmax version (its own positions when refined, see
-    `lowpoly.optimize.refine`) with its palette indices, and a log of the run."""
+    `lowpoly.optimize.refine`) with its palette indices, and a log of the run.
 
-    mesh: Mesh
-    softmax: np.ndarray
-    argmax: np.ndarray
+    The fields were called ``softmax``, ``argmax``, ``argmax_mesh`` and ``field_argmax`` before; those names
+    still read (with a DeprecationWarning)."""
+
+    mesh: Mesh  # the softmax version's geometry
+    soft_colors: np.ndarray  # F×3 softmax colors (convex palette mixes) of `mesh`'s faces
+    hard_index: np.ndarray  # palette index of each face of `hard_mesh`
     history: list = field(default_factory=list)
-    argmax_mesh: Mesh | None = None
-    field_argmax: np.ndarray | None = None  # the field's argmax on the softmax geometry
+    hard_mesh: Mesh | None = None  # the argmax version's geometry
+    soft_index: np.ndarray | None = None  # the field's argmax (palette index) of each face of `mesh`
+
+    softmax = _renamed("softmax", "soft_colors")
+    argmax = _renamed("argmax", "hard_index")
+    argmax_mesh = _renamed("argmax_mesh", "hard_mesh")
+    field_argmax = _renamed("field_argmax", "soft_index")
 
 
 def schedule(start: int, end: int, steps: int, rounds: int, until: float = 0.6) -> dict[int, int]:
