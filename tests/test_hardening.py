@@ -73,7 +73,7 @@ def test_alps_circle_on_a_small_canvas_valid_or_refused():
             128,
         )
     except InputError as e:
-        assert "--circle" in str(e) and "at least" in str(e)
+        assert "`circle`" in str(e) and "at least" in str(e)
     _valid(
         lowpoly.stylize(img, method="alps", faces=140, palette="borkfest", seed=7, steps=1, circle=True), 140
     )

@@ -84,7 +84,7 @@ def check_faces(faces, width: int, height: int) -> int:
     if faces > top:
         raise InputError(
             f"{faces} faces is more than a {width}x{height} image can hold (at most {top}: two per pixel); "
-            "ask for fewer faces or a larger --size"
+            "ask for fewer faces or a larger `size`"
         )
     return faces
 
@@ -135,7 +135,7 @@ def check_device(device) -> str:
     """A torch device name that exists on this machine ('cpu', 'cuda', 'cuda:N'), or InputError. Imports
     torch only for a CUDA name."""
     if not isinstance(device, str) or not re.fullmatch(r"cpu|cuda(:\d+)?", device):
-        raise InputError(f"--device must be cpu, cuda or cuda:N, got {device!r}")
+        raise InputError(f"`device` must be cpu, cuda or cuda:N, got {device!r}")
     if device.startswith("cuda"):
         import torch
 
@@ -143,5 +143,5 @@ def check_device(device) -> str:
         k = int(device.split(":")[1]) if ":" in device else 0
         if k >= n:
             have = f"{n} CUDA device(s)" if n else "no CUDA device"
-            raise InputError(f"--device {device}: this machine has {have}; use --device cpu")
+            raise InputError(f"`device` {device}: this machine has {have}; use `device` cpu")
     return device

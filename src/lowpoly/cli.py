@@ -10,6 +10,7 @@ import os
 import sys
 import textwrap
 
+from ._flags import to_flags
 from .errors import InputError
 
 EPILOG_STYLIZE = """\
@@ -204,6 +205,11 @@ def _stylize_flags(p) -> None:
         help="match colors to the palette by plain nearest Oklab color, without first stretching the "
         "image's lightness range onto the palette's",
     )
+    _output_flags(p)
+
+
+def _output_flags(p) -> None:
+    """The stylize options of the output files (SVG, PNG, fabrication) and the progress bar."""
     p.add_argument(
         "--no-seams-fix",
         dest="seams",
@@ -328,7 +334,7 @@ def _argtype(convert):
         try:
             return convert(text)
         except InputError as e:
-            raise argparse.ArgumentTypeError(str(e)) from None
+            raise argparse.ArgumentTypeError(to_flags(str(e))) from None
 
     wrapped.__name__ = getattr(convert, "__name__", "value")
     return wrapped
@@ -618,8 +624,8 @@ def main(argv=None) -> int:
         status = args.func(args)
         sys.stdout.flush()  # a closed pipe raises here, inside the handler below, not at exit
         return status
-    except InputError as e:
-        sys.stderr.write(f"lowpoly: error: {e}\n")
+    except InputError as e:  # the Python API names parameters (`steps`); the CLI names their flags
+        sys.stderr.write(f"lowpoly: error: {to_flags(str(e))}\n")
         return 2
     except BrokenPipeError:  # the reader of our stdout went away (`lowpoly palettes | head -1`)
         from .streams import quiet_broken_pipe

@@ -91,11 +91,11 @@ def stylize(
     img = load_image(image)
     h0, w0 = img.shape[:2]
     if size is not None and (not isinstance(size, int) or isinstance(size, bool) or size < 2):
-        raise InputError(f"--size must be a whole number of pixels >= 2, got {size!r}")
+        raise InputError(f"`size` must be a whole number of pixels >= 2, got {size!r}")
     wk, hk = working_size(w0, h0, size)
     work = resize(img, wk, hk)
     if faces is None and not m.faces_optional:
-        raise InputError(f"method {method!r} needs a face count (--faces F)")
+        raise InputError(f"method {method!r} needs a face count (`faces` F)")
     if faces is not None:
         faces = check_faces(faces, wk, hk)
     pal = parse_palette(palette, work, seed)
@@ -106,7 +106,7 @@ def stylize(
     if colors not in COLOR_MODES:
         raise InputError(f"unknown color mode {colors!r}: use one of {', '.join(COLOR_MODES)}")
     if colors != "mean" and pal is None:
-        raise InputError(f"--colors {colors} needs a palette (--palette NAME|HEX,...|FILE|auto:K)")
+        raise InputError(f"`colors` {colors} needs a palette (`palette` NAME|HEX,...|FILE|auto:K)")
     known = {o.dest for o in m.options}
     unknown = set(options) - known
     if unknown:
@@ -123,7 +123,7 @@ def stylize(
             options["plan"] = plan
     if plan is None and (plan_out is not None or subject is not None):
         raise InputError(
-            "--plan-out and --subject need a color plan: give a palette, and --method alps or --colors plan"
+            "`plan_out` and `subject` need a color plan: give a palette, and `method` alps or `colors` plan"
         )
     if plan_out is not None:
         save_plan(plan, plan_out)

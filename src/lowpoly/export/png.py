@@ -24,7 +24,7 @@ def check_size(mesh=None, width=None, height=None) -> None:
         if w * h > MAX_PIXELS:
             raise InputError(
                 f"a {w}x{h} PNG is more than the {MAX_PIXELS // 1_000_000} megapixels lowpoly writes; "
-                "give a smaller --png-width"
+                "give a smaller `png_width`"
             )
 
 

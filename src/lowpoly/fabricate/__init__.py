@@ -42,7 +42,7 @@ def check_width(width_mm) -> float:
         or width_mm <= 0
     ):
         raise InputError(
-            f"the width must be a positive number of millimetres (e.g. --width-mm 300), got {width_mm!r}"
+            f"the width must be a positive number of millimetres (e.g. `width_mm` 300), got {width_mm!r}"
         )
     if width_mm < 1:
         raise InputError(f"a width of {width_mm:g} mm is too small to make anything; give at least 1 mm")

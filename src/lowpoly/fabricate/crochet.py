@@ -186,7 +186,7 @@ def plan(
     cols, rows = max(1, int(round(width_mm / 10 / stitch_cm))), max(1, int(round(H / 10 / row_cm)))
     if cols * rows > 25_000_000:
         raise InputError(
-            f"a {cols} x {rows} stitch grid is too large; give a smaller --width-mm or larger stitches"
+            f"a {cols} x {rows} stitch grid is too large; give a smaller `width_mm` or larger stitches"
         )
     label, colors = C.groups(mesh)
     V = C.mm_vertices(mesh, scale)

@@ -116,11 +116,11 @@ def alps(
     import torch
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
-        raise InputError("choose at most one of --symmetry, --grid and --circle")
+        raise InputError("choose at most one of `symmetry`, `grid` and `circle`")
     if not isinstance(steps, int) or steps < 0:
-        raise InputError(f"--steps must be a whole number >= 0, got {steps!r}")
+        raise InputError(f"`steps` must be a whole number >= 0, got {steps!r}")
     if not isinstance(refine_steps, int) or refine_steps < 0:
-        raise InputError(f"--refine-steps must be a whole number >= 0, got {refine_steps!r}")
+        raise InputError(f"`refine_steps` must be a whole number >= 0, got {refine_steps!r}")
     rng = rng or np.random.default_rng(0)
     seed = int(rng.integers(2**31))
     import numba
@@ -237,7 +237,7 @@ def _alps(
     if symmetry:
         if faces % 2:
             raise InputError(
-                f"--symmetry needs an even face count (each face has a mirror twin), got {faces}"
+                f"`symmetry` needs an even face count (each face has a mirror twin), got {faces}"
             )
         half_w = wid / 2.0
         dsym = 0.5 * (dens + dens[:, ::-1])[:, : max(2, wid // 2)]

@@ -72,7 +72,7 @@ def gh98_mesh(
     h, w = img.shape[:2]
     grid = grid_mesh(w, h, cell)
     if faces > grid.n_faces:
-        raise InputError(f"{faces} faces is more than the {grid.n_faces}-face grid; use a smaller --cell")
+        raise InputError(f"{faces} faces is more than the {grid.n_faces}-face grid; use a smaller `cell`")
     out = simplify(
         grid, faces, image=img * float(color_scale), line_weight=line_weight, safe=safe, fallback=fallback
     )

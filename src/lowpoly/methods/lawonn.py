@@ -338,15 +338,15 @@ def lawonn_mesh(
         When given, receives the energy Σ_f error_f after every step.
     """
     if flips not in ("delaunay", "energy"):
-        raise InputError(f"--flips must be delaunay or energy, got {flips!r}")
+        raise InputError(f"`flips` must be delaunay or energy, got {flips!r}")
     if not (isinstance(iterations, int | np.integer) and iterations >= 1):
-        raise InputError(f"--iterations must be a whole number >= 1, got {iterations!r}")
+        raise InputError(f"`iterations` must be a whole number >= 1, got {iterations!r}")
     if not (np.isfinite(step) and step > 0):
-        raise InputError(f"--step must be a positive number of pixels, got {step!r}")
+        raise InputError(f"`step` must be a positive number of pixels, got {step!r}")
     if not (np.isfinite(smooth) and 0 <= smooth < 1):
-        raise InputError(f"--smooth must be in [0, 1), got {smooth!r}")
+        raise InputError(f"`smooth` must be in [0, 1), got {smooth!r}")
     if tolerance is not None and not (np.isfinite(tolerance) and tolerance >= 0):
-        raise InputError(f"--tolerance must be a non-negative number, got {tolerance!r}")
+        raise InputError(f"`tolerance` must be a non-negative number, got {tolerance!r}")
     img = np.asarray(image, dtype=np.float64)
     hgt, wid = img.shape[:2]
     f0 = faces - 2 * int(round((1 - start) * faces / 2))

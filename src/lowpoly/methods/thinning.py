@@ -44,7 +44,7 @@ def _ranking(image, faces, points, n_superpixels, **kw):
         top = f"{best.max_faces()} faces" if points is None else f"{best.n_candidates} points"
         raise InputError(
             f"method 'thinning' can make at most {top} on this {w}x{h} image (its superpixels give at most "
-            f"{best.n_candidates} candidates); ask for fewer, or a larger --size"
+            f"{best.n_candidates} candidates); ask for fewer, or a larger `size`"
         )
     return best
 
@@ -120,7 +120,7 @@ def run(
     criterion="increment",
 ):
     if faces is not None and points is not None:
-        raise InputError("give --points K or --faces F, not both")
+        raise InputError("give `points` K or `faces` F, not both")
     if faces is None and points is None:
         faces = DEFAULT_FACES
     if weight_mode not in ("keep", "scale", "rank"):

@@ -66,7 +66,7 @@ def mirror(half: Mesh, colors: np.ndarray | None = None, palette_index: np.ndarr
 def grid_shape(width: float, height: float, faces: int) -> tuple[int, int]:
     """(nx, ny) with 2·nx·ny = faces and nx/ny as close as possible to width/height."""
     if faces % 2:
-        raise InputError(f"--grid needs an even face count (two triangles per grid cell), got {faces}")
+        raise InputError(f"`grid` needs an even face count (two triangles per grid cell), got {faces}")
     q = faces // 2
     best = None
     for nx in range(1, q + 1):
@@ -124,7 +124,7 @@ def circle_mesh(
     n_in = n_total - h - ring
     if n_in < 1:
         raise InputError(
-            f"--circle needs more faces: {faces} leave no room inside a ring of {ring} vertices "
+            f"`circle` needs more faces: {faces} leave no room inside a ring of {ring} vertices "
             f"(use at least {2 * (h + ring + 1) - h - 2})"
         )
     bp = border_points(width, height, h)

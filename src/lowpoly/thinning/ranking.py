@@ -179,19 +179,19 @@ class Ranking:
         instead (or, when no border candidate is left, the midpoint of the longest border gap)."""
         pri = self.priority(weights, weight_mode, gain)
         if (k is None) == (faces is None):
-            raise InputError("give either a vertex count (--points K) or a face count (--faces F), not both")
+            raise InputError("give either a vertex count (`points` K) or a face count (`faces` F), not both")
         if k is not None:
             if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 4 <= k <= len(pri):
                 raise InputError(
-                    f"--points must be a whole number from 4 to {len(pri)} (the candidates found), "
-                    f"got {k!r}; raise --superpixels for more"
+                    f"`points` must be a whole number from 4 to {len(pri)} (the candidates found), "
+                    f"got {k!r}; raise `n_superpixels` for more"
                 )
             return self.points[pri[:k]]
         top = self.max_faces()
         if isinstance(faces, bool) or not isinstance(faces, int | np.integer) or not 2 <= faces <= top:
             raise InputError(
-                f"--faces must be a whole number from 2 to {top} for this image's {len(pri)} "
-                f"candidates, got {faces!r}; raise --superpixels for more"
+                f"`faces` must be a whole number from 2 to {top} for this image's {len(pri)} "
+                f"candidates, got {faces!r}; raise `n_superpixels` for more"
             )
         border = self.is_border[pri]
         f = 2 * np.arange(1, len(pri) + 1) - np.cumsum(border) - 2
@@ -241,7 +241,7 @@ class Ranking:
         if stat not in ("band", "mean"):
             raise InputError(f"unknown color statistic {stat!r}: use band or mean")
         if not np.isfinite(contrast) or contrast < 0:
-            raise InputError(f"--contrast must be a lightness difference >= 0 (e.g. 8), got {contrast!r}")
+            raise InputError(f"`contrast` must be a lightness difference >= 0 (e.g. 8), got {contrast!r}")
         pts = self.select(k, faces, weights, weight_mode, gain)
         tri = delaunay(pts)
         cols, _ = kernel.face_colors_errors(
@@ -365,7 +365,7 @@ def rank(
         or not isinstance(n_superpixels, int | np.integer)
         or n_superpixels < 4
     ):
-        raise InputError(f"--superpixels must be a whole number >= 4, got {n_superpixels!r}")
+        raise InputError(f"`n_superpixels` must be a whole number >= 4, got {n_superpixels!r}")
     pts = (
         superpixel_junctions(image, int(n_superpixels), merge)
         if points is None
