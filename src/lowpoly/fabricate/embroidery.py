@@ -415,6 +415,35 @@ def _exit_geometry(tri: np.ndarray, f: int, g: int | None, faces: np.ndarray):
     return k, (k + 1) % 3, (k + 2) % 3
 
 
+def _check_stitches(outline, row_spacing_mm, stitch_mm, satin_mm, min_stitch_mm, max_stitch_mm) -> None:
+    """InputError unless the outline kind and the stitch sizes make a machine-safe plan."""
+    if outline not in ("none", "running", "satin"):
+        raise InputError(f"unknown outline {outline!r}: use none, running or satin")
+    for name, v in (
+        ("row spacing", row_spacing_mm),
+        ("stitch length", stitch_mm),
+        ("satin width", satin_mm),
+        ("longest stitch", max_stitch_mm),
+    ):
+        if not np.isfinite(v) or v <= 0:
+            raise InputError(f"the {name} must be a positive number of mm, got {v!r}")
+    if max_stitch_mm > HARD_LIMIT_MM:
+        raise InputError(
+            f"`max_stitch_mm` {max_stitch_mm:g} is over {HARD_LIMIT_MM} mm, the longest stitch DST can hold"
+        )
+    if stitch_mm > max_stitch_mm:
+        raise InputError(
+            f"`stitch_mm` {stitch_mm:g} is longer than the longest stitch allowed ({max_stitch_mm:g} mm, "
+            "`max_stitch_mm`); give a shorter stitch or raise the limit"
+        )
+    if math.hypot(satin_mm, row_spacing_mm) > max_stitch_mm - FILE_SLACK_MM:
+        raise InputError(
+            f"a {satin_mm:g} mm satin has stitches over {max_stitch_mm:g} mm; give a narrower one"
+        )
+    if min_stitch_mm * 2 > stitch_mm:
+        raise InputError(f"`stitch_mm` must be at least {2 * min_stitch_mm:g} mm, got {stitch_mm:g}")
+
+
 def plan(
     mesh: Mesh,
     width_mm: float,
@@ -433,31 +462,7 @@ def plan(
     Machine-safe: every fill stitch is at most `stitch_mm` and every stitch of any kind (outline, satin,
     the travel from face to face) at most `max_stitch_mm` (≤ 12.1 mm, DST's limit); each stitch sequence
     opens with a tie-in and closes with a tie-off (`locked`); faces with room get an underlay."""
-    if outline not in ("none", "running", "satin"):
-        raise InputError(f"unknown outline {outline!r}: use none, running or satin")
-    for name, v in (
-        ("row spacing", row_spacing_mm),
-        ("stitch length", stitch_mm),
-        ("satin width", satin_mm),
-        ("longest stitch", max_stitch_mm),
-    ):
-        if not np.isfinite(v) or v <= 0:
-            raise InputError(f"the {name} must be a positive number of mm, got {v!r}")
-    if max_stitch_mm > HARD_LIMIT_MM:
-        raise InputError(
-            f"--max-stitch-mm {max_stitch_mm:g} is over {HARD_LIMIT_MM} mm, the longest stitch DST can hold"
-        )
-    if stitch_mm > max_stitch_mm:
-        raise InputError(
-            f"--stitch-mm {stitch_mm:g} is longer than the longest stitch allowed ({max_stitch_mm:g} mm, "
-            "--max-stitch-mm); give a shorter stitch or raise the limit"
-        )
-    if math.hypot(satin_mm, row_spacing_mm) > max_stitch_mm - FILE_SLACK_MM:
-        raise InputError(
-            f"a {satin_mm:g} mm satin has stitches over {max_stitch_mm:g} mm; give a narrower one"
-        )
-    if min_stitch_mm * 2 > stitch_mm:
-        raise InputError(f"--stitch-mm must be at least {2 * min_stitch_mm:g} mm, got {stitch_mm:g}")
+    _check_stitches(outline, row_spacing_mm, stitch_mm, satin_mm, min_stitch_mm, max_stitch_mm)
     scale = width_mm / mesh.width
     H = mesh.height * scale
     fits = hoop_check(width_mm, H, hoop)
@@ -559,7 +564,7 @@ def hoop_check(width_mm: float, height_mm: float, hoop: str | None) -> str | Non
             w, h = HOOPS[hoop]
             raise InputError(
                 f"the {width_mm:.0f} x {height_mm:.0f} mm design does not fit the {hoop} hoop "
-                f"({w:.0f} x {h:.0f} mm); give a smaller --width-mm or a larger --hoop"
+                f"({w:.0f} x {h:.0f} mm); give a smaller `width_mm` or a larger `hoop`"
             )
         return hoop
     ok = [n for n in sorted(HOOPS, key=lambda n: HOOPS[n][0] * HOOPS[n][1]) if fits(n)]

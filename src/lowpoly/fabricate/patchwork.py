@@ -243,7 +243,6 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
     from reportlab.pdfgen import canvas
 
     PW, PH = PAGES[page]
-    margin, header = PDF_MARGIN_MM, 10.0
     c = canvas.Canvas(str(path), pagesize=(PW * mm, PH * mm))
     c.setTitle("lowpoly patchwork pattern")
 
@@ -251,7 +250,16 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
         c.translate(0, PH * mm)
         c.scale(mm, -mm)
 
-    # page 1: assembly diagram and fabric legend
+    _pdf_assembly(c, pp, PW, PH, frame)
+    _pdf_cutting_list(c, pp, PW, PH, frame)
+    origins, nx, ny = _pdf_templates(c, pp, PW, PH, frame, overlap_mm)
+    c.save()
+    return {"template_pages": len(origins), "page_grid": f"{nx}x{ny}", "pages_total": c.getPageNumber() - 1}
+
+
+def _pdf_assembly(c, pp: PatchworkPlan, PW: float, PH: float, frame) -> None:
+    """Page 1: the assembly diagram and the fabric legend."""
+    margin = PDF_MARGIN_MM
     c.saveState()
     frame()
     _text(
@@ -300,7 +308,9 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
     c.restoreState()
     c.showPage()
 
-    # cutting list
+
+def _pdf_cutting_list(c, pp: PatchworkPlan, PW: float, PH: float, frame) -> None:
+    margin, header = PDF_MARGIN_MM, 10.0
     rows = pp.cutting_list()
     per_col, cols, line = int((PH - 2 * margin - header) / 4.2), 2, 4.2
     for start in range(0, len(rows), per_col * cols):
@@ -331,7 +341,10 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
         c.restoreState()
         c.showPage()
 
-    # templates at 1:1, tiled
+
+def _pdf_templates(c, pp: PatchworkPlan, PW: float, PH: float, frame, overlap_mm: float):
+    """The templates at 1:1, tiled over pages with registration marks; (tile origins, nx, ny)."""
+    margin, header = PDF_MARGIN_MM, 10.0
     pw, ph = PW - 2 * margin, PH - 2 * margin - header
     origins, (nx, ny), (sx, sy) = tiles(pp.layout_size, (pw, ph), overlap_mm)
     marks = [
@@ -368,32 +381,7 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
         clip.rect(0, 0, pw, ph)
         c.clipPath(clip, stroke=0, fill=0)
         c.translate(-x0, -y0)
-        for cut, seam, p in shifted:
-            if not cut.intersects(view):
-                continue
-            c.setFillColor(_rgb(pp.colors[p.group]), alpha=0.18)
-            c.setLineWidth(0.35)
-            c.setDash()
-            c.drawPath(_path(c, cut), stroke=1, fill=1, fillMode=0)
-            c.setLineWidth(0.2)
-            c.setDash(2, 1.5)
-            c.drawPath(_path(c, seam), stroke=1, fill=0)
-            c.setDash()
-            x, y, r = p.label_point()
-            dx, dy = pp.offsets[p.number - 1]
-            inner = view.buffer(-(overlap_mm + 3.0))  # clear of the overlap strips
-            if not inner.contains(shapely.Point(x + dx, y + dy)):  # label the part on this page instead
-                part = seam.intersection(inner)
-                if part.is_empty or part.area < 1.0:
-                    continue
-                if part.geom_type != "Polygon":
-                    part = max(part.geoms, key=lambda g: g.area) if hasattr(part, "geoms") else part
-                if part.geom_type != "Polygon":
-                    continue
-                circle = shapely.get_coordinates(shapely.maximum_inscribed_circle(part, 0.5))
-                x, y = circle[0] - (dx, dy)
-                r = float(np.linalg.norm(circle[1] - circle[0]))
-            _text(c, x + dx, y + dy, _label(p), float(np.clip(r * 0.7, 2.5, 10.0)))
+        _pdf_pieces(c, pp, shifted, view, overlap_mm)
         c.setLineWidth(0.25)
         for mx, my in marks:
             _regmark(c, mx, my)
@@ -408,8 +396,37 @@ def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float
         _text(c, pw - 12.7, ph + 4.5, "1 in", 2.5)
         c.restoreState()
         c.showPage()
-    c.save()
-    return {"template_pages": len(origins), "page_grid": f"{nx}x{ny}", "pages_total": c.getPageNumber() - 1}
+    return origins, nx, ny
+
+
+def _pdf_pieces(c, pp: PatchworkPlan, shifted, view, overlap_mm: float) -> None:
+    """The cut and seam lines and labels of the pieces on one template page (`view`, layout mm)."""
+    for cut, seam, p in shifted:
+        if not cut.intersects(view):
+            continue
+        c.setFillColor(_rgb(pp.colors[p.group]), alpha=0.18)
+        c.setLineWidth(0.35)
+        c.setDash()
+        c.drawPath(_path(c, cut), stroke=1, fill=1, fillMode=0)
+        c.setLineWidth(0.2)
+        c.setDash(2, 1.5)
+        c.drawPath(_path(c, seam), stroke=1, fill=0)
+        c.setDash()
+        x, y, r = p.label_point()
+        dx, dy = pp.offsets[p.number - 1]
+        inner = view.buffer(-(overlap_mm + 3.0))  # clear of the overlap strips
+        if not inner.contains(shapely.Point(x + dx, y + dy)):  # label the part on this page instead
+            part = seam.intersection(inner)
+            if part.is_empty or part.area < 1.0:
+                continue
+            if part.geom_type != "Polygon":
+                part = max(part.geoms, key=lambda g: g.area) if hasattr(part, "geoms") else part
+            if part.geom_type != "Polygon":
+                continue
+            circle = shapely.get_coordinates(shapely.maximum_inscribed_circle(part, 0.5))
+            x, y = circle[0] - (dx, dy)
+            r = float(np.linalg.norm(circle[1] - circle[0]))
+        _text(c, x + dx, y + dy, _label(p), float(np.clip(r * 0.7, 2.5, 10.0)))
 
 
 def write(pp: PatchworkPlan, folder: Path, page: str = "a4", overlap_mm: float = 15.0) -> dict:

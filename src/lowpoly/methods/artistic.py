@@ -158,7 +158,7 @@ def _separate(p, kind, distance, gap, rng, allowed, width, height, rounds=30) ->
     # every free stretch of the border taken (feature edges meeting it every few px): no even spacing exists
     raise InputError(
         f"method 'artistic' cannot keep {int(bad.sum())} of its points {gap:.3g} px apart on this image "
-        "(its feature edges crowd it); ask for fewer faces or a lower --max-constrained"
+        "(its feature edges crowd it); ask for fewer faces or a lower `max_constrained`"
     )
 
 
@@ -201,6 +201,39 @@ def _counts(faces, points, width, height, li, cons: Constraints) -> tuple[int, i
         h = max(int(round(2 * (width + height) / li)), h_c)
         n = max(int(points), h + n_ci)
     return h - h_c, n - h - n_ci
+
+
+def _free_points(image, n_free, dist, gap, lam, li, rho_blur, rng):
+    """Sec. 4.2: the free points drawn λ : 1 − λ inside and outside the salient region (off the border and
+    a gap away from the constrained edges where there is room), and the CVT weight ρ keeping that split.
+    Returns (free points, ρ, salient mask, allowed mask, n salient, n background)."""
+    hgt, wid = image.shape[:2]
+    _, sal = salient_region(image)
+    inside = np.zeros((hgt, wid), bool)
+    inside[1:-1, 1:-1] = True  # free points keep a pixel off the border
+    if np.count_nonzero(inside) < n_free:
+        raise InputError(
+            f"method 'artistic' needs {n_free} points inside the {wid}x{hgt} image, which has room for "
+            f"{np.count_nonzero(inside)}; ask for fewer faces or a larger `size`"
+        )
+    allowed = inside & (dist >= gap)
+    if np.count_nonzero(allowed) < n_free:
+        allowed = inside
+    fg, bg = allowed & sal, allowed & ~sal
+    n_s = int(round(lam * n_free)) if fg.any() and bg.any() else 0
+    n_s = min(n_s, int(fg.sum()))
+    n_b = n_free - n_s
+    if n_b > bg.sum():
+        n_s, n_b = n_free - int(bg.sum()), int(bg.sum())
+    free = np.concatenate([_draw(fg, n_s, rng), _draw(bg, n_b, rng)]) if n_free else np.empty((0, 2))
+    # CVT density under weight ρ goes as ρ^½: weight the salient region by r² so relaxation keeps the split
+    rho = np.ones((hgt, wid), np.float32)
+    if n_s and n_b:
+        r = (n_s / fg.sum()) / (n_b / bg.sum())
+        rho[sal] = float(np.clip(r * r, 1e-3, 1e3))
+        if rho_blur > 0:  # a gradual density step: a hard one leaves long spikes around the salient region
+            rho = _blur(rho, rho_blur * li)
+    return free, rho, sal, allowed, n_s, n_b
 
 
 def artistic_mesh(
@@ -257,7 +290,7 @@ def artistic_mesh(
     if n_target > most:
         raise InputError(
             f"method 'artistic' places at most one point per 4 pixels ({most} points, about "
-            f"{max(2 * most - 6, 2)} faces at {wid}x{hgt}); ask for fewer faces or a larger --size"
+            f"{max(2 * most - 6, 2)} faces at {wid}x{hgt}); ask for fewer faces or a larger `size`"
         )
     spacing = np.sqrt(wid * hgt / max(n_target, 1))
     gap = min(gap, 0.3 * spacing)
@@ -281,31 +314,7 @@ def artistic_mesh(
     # 4.2 saliency: split the free points λ : 1 − λ
     t = time.perf_counter()
     n_border, n_free = _counts(faces, n_target, wid, hgt, li, cons)
-    _, sal = salient_region(image)
-    inside = np.zeros((hgt, wid), bool)
-    inside[1:-1, 1:-1] = True  # free points keep a pixel off the border
-    if np.count_nonzero(inside) < n_free:
-        raise InputError(
-            f"method 'artistic' needs {n_free} points inside the {wid}x{hgt} image, which has room for "
-            f"{np.count_nonzero(inside)}; ask for fewer faces or a larger --size"
-        )
-    allowed = inside & (dist >= gap)
-    if np.count_nonzero(allowed) < n_free:
-        allowed = inside
-    fg, bg = allowed & sal, allowed & ~sal
-    n_s = int(round(lam * n_free)) if fg.any() and bg.any() else 0
-    n_s = min(n_s, int(fg.sum()))
-    n_b = n_free - n_s
-    if n_b > bg.sum():
-        n_s, n_b = n_free - int(bg.sum()), int(bg.sum())
-    free = np.concatenate([_draw(fg, n_s, rng), _draw(bg, n_b, rng)]) if n_free else np.empty((0, 2))
-    # CVT density under weight ρ goes as ρ^½: weight the salient region by r² so relaxation keeps the split
-    rho = np.ones((hgt, wid), np.float32)
-    if n_s and n_b:
-        r = (n_s / fg.sum()) / (n_b / bg.sum())
-        rho[sal] = float(np.clip(r * r, 1e-3, 1e3))
-        if rho_blur > 0:  # a gradual density step: a hard one leaves long spikes around the salient region
-            rho = _blur(rho, rho_blur * li)
+    free, rho, sal, allowed, n_s, n_b = _free_points(image, n_free, dist, gap, lam, li, rho_blur, rng)
     weight = flow * np.float32(1 / 255) * rho
     border = border_points(wid, hgt, n_border + 4)
     border = border[
@@ -368,19 +377,19 @@ def post_colors(
 
 def _check(eta, lam, iterations, noise, saturation, points, max_constrained):
     if not 0.001 <= eta <= 0.5:
-        raise InputError(f"--eta must be between 0.001 and 0.5 (the paper uses 0.02), got {eta}")
+        raise InputError(f"`eta` must be between 0.001 and 0.5 (the paper uses 0.02), got {eta}")
     if not 0.0 <= lam <= 1.0:
-        raise InputError(f"--lambda must be between 0 and 1 (the paper uses 0.7), got {lam}")
+        raise InputError(f"`lam` must be between 0 and 1 (the paper uses 0.7), got {lam}")
     if iterations < 0:
-        raise InputError(f"--iterations must be 0 or more (the paper uses 10), got {iterations}")
+        raise InputError(f"`iterations` must be 0 or more (the paper uses 10), got {iterations}")
     if not 0.0 <= noise < 10.0:
-        raise InputError(f"--noise must be in [0, 10) (L* units; the paper: less than 10), got {noise}")
+        raise InputError(f"`noise` must be in [0, 10) (L* units; the paper: less than 10), got {noise}")
     if not 0.0 <= saturation <= 4.0:
-        raise InputError(f"--saturation must be a factor between 0 and 4 (1 keeps colors), got {saturation}")
+        raise InputError(f"`saturation` must be a factor between 0 and 4 (1 keeps colors), got {saturation}")
     if points is not None and (points < 0 or 0 < points < 4):
-        raise InputError(f"--points must be 0 (the paper's N) or at least 4 (the corners), got {points}")
+        raise InputError(f"`points` must be 0 (the paper's N) or at least 4 (the corners), got {points}")
     if not 0.0 <= max_constrained <= 1.0:
-        raise InputError(f"--max-constrained must be a share between 0 and 1, got {max_constrained}")
+        raise InputError(f"`max_constrained` must be a share between 0 and 1, got {max_constrained}")
 
 
 @register(
