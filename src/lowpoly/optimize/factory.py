@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..methods.registry import Option
+from ..options import Option
 
 KINDS = ("image", "sds", "image+sds")
 
