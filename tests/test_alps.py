@@ -143,7 +143,7 @@ def test_density_map_and_bad_options(tmp_path):
         alps(_image(), 50, palette=PAL, steps=2, grid=True, circle=True)
     with pytest.raises(InputError):
         alps(_image(), 50, palette=PAL, steps=2, density=str(tmp_path / "missing.png"))
-    with pytest.raises(InputError, match="refine-steps"):
+    with pytest.raises(InputError, match="`refine_steps`"):
         alps(_image(), 50, palette=PAL, steps=2, refine_steps=-1)
 
 
