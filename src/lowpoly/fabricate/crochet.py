@@ -32,13 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..color.palette import Palette, parse_hex
+from ..color.palette import Palette, hex_bytes, parse_hex
 from ..errors import InputError
 from ..mesh import Mesh
-from ..methods.registry import Option
+from ..options import Option
 from . import common as C
-from . import register
 from .crochet_pattern import MIN_ROWS, MIN_STITCHES, PiecePattern, piece_pattern, yarn_cm
+from .registry import register
 
 GAUGE = 20.0  # single crochet stitches per 10 cm (the 0.5 cm stitch of the tapestry comparison)
 
@@ -186,7 +186,7 @@ def plan(
     cols, rows = max(1, int(round(width_mm / 10 / stitch_cm))), max(1, int(round(H / 10 / row_cm)))
     if cols * rows > 25_000_000:
         raise InputError(
-            f"a {cols} x {rows} stitch grid is too large; give a smaller --width-mm or larger stitches"
+            f"a {cols} x {rows} stitch grid is too large; give a smaller `width_mm` or larger stitches"
         )
     label, colors = C.groups(mesh)
     V = C.mm_vertices(mesh, scale)
@@ -278,7 +278,7 @@ def _incircle(t: np.ndarray) -> tuple[float, float, float]:
 def tapestry_png(p: CrochetPlan, path: Path, cell: int = 6) -> None:
     from PIL import Image
 
-    pal = np.array([[int(h[i : i + 2], 16) for i in (1, 3, 5)] for h in p.colors], np.uint8)
+    pal = np.array([hex_bytes(h) for h in p.colors], np.uint8)
     img = pal[p.grid]
     rows, cols = p.grid.shape
     cell = max(1, min(cell, 1600 // max(cols, rows, 1)))

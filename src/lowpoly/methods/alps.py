@@ -117,11 +117,11 @@ def alps(
     import torch
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
-        raise InputError("choose at most one of --symmetry, --grid and --circle")
+        raise InputError("choose at most one of `symmetry`, `grid` and `circle`")
     if not isinstance(steps, int) or steps < 0:
-        raise InputError(f"--steps must be a whole number >= 0, got {steps!r}")
+        raise InputError(f"`steps` must be a whole number >= 0, got {steps!r}")
     if not isinstance(refine_steps, int) or refine_steps < 0:
-        raise InputError(f"--refine-steps must be a whole number >= 0, got {refine_steps!r}")
+        raise InputError(f"`refine_steps` must be a whole number >= 0, got {refine_steps!r}")
     rng = rng or np.random.default_rng(0)
     seed = int(rng.integers(2**31))
     import numba
@@ -238,7 +238,7 @@ def _alps(
     if symmetry:
         if faces % 2:
             raise InputError(
-                f"--symmetry needs an even face count (each face has a mirror twin), got {faces}"
+                f"`symmetry` needs an even face count (each face has a mirror twin), got {faces}"
             )
         half_w = wid / 2.0
         dsym = 0.5 * (dens + dens[:, ::-1])[:, : max(2, wid // 2)]
@@ -286,15 +286,15 @@ def _alps(
     keep = palette is not None
     for mode in ("softmax", "argmax"):
         hard = mode == "argmax"
-        idx = res.argmax if hard else res.field_argmax
+        idx = res.hard_index if hard else res.soft_index
         if hard and the_plan is not None:  # no one-face confetti, except the plan's kept features
-            m = res.argmax_mesh
+            m = res.hard_mesh
             feat = the_plan.on_features(m)
             idx = merge_islands(m, idx, keep=feat)
             idx = shade(m, idx, image, pal.oklab, the_plan.face_subject(m), keep=feat)
             idx = merge_islands(m, idx, keep=feat)
-        cols = pal.colors[idx] if hard else res.softmax
-        out = (res.argmax_mesh if hard else res.mesh).replace(
+        cols = pal.colors[idx] if hard else res.soft_colors
+        out = (res.hard_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
         )
         if symmetry:
@@ -365,6 +365,8 @@ def _alps(
     ),
     default_stat="mean",
 )
-def run(image, faces, *, palette=None, colors="argmax", rng, progress=False, stat="mean", **options):
+def run(image, faces, coloring, rng, progress, **options):
     options = guidance_options(image, options, rng)  # --guidance sds ...: models loaded and checked here
-    return alps(image, faces, palette=palette, colors=colors, rng=rng, progress=progress, **options)
+    return alps(
+        image, faces, palette=coloring.palette, colors=coloring.colors, rng=rng, progress=progress, **options
+    )

@@ -46,13 +46,12 @@ import numpy as np
 from numba import njit
 
 from .. import geometry
-from ..color.faces import color_mesh
 from ..errors import InputError
 from ..mesh import Mesh
 from ..render.raster import face_ids
 from ..triangulate import orient
 from .delaunay import delaunay_mesh
-from .registry import Option, register
+from .registry import Option, register_mesh
 
 
 # -- per-face colors and errors -------------------------------------------------------------------------
@@ -339,15 +338,15 @@ def lawonn_mesh(
         When given, receives the energy Σ_f error_f after every step.
     """
     if flips not in ("delaunay", "energy"):
-        raise InputError(f"--flips must be delaunay or energy, got {flips!r}")
+        raise InputError(f"`flips` must be delaunay or energy, got {flips!r}")
     if not (isinstance(iterations, int | np.integer) and iterations >= 1):
-        raise InputError(f"--iterations must be a whole number >= 1, got {iterations!r}")
+        raise InputError(f"`iterations` must be a whole number >= 1, got {iterations!r}")
     if not (np.isfinite(step) and step > 0):
-        raise InputError(f"--step must be a positive number of pixels, got {step!r}")
+        raise InputError(f"`step` must be a positive number of pixels, got {step!r}")
     if not (np.isfinite(smooth) and 0 <= smooth < 1):
-        raise InputError(f"--smooth must be in [0, 1), got {smooth!r}")
+        raise InputError(f"`smooth` must be in [0, 1), got {smooth!r}")
     if tolerance is not None and not (np.isfinite(tolerance) and tolerance >= 0):
-        raise InputError(f"--tolerance must be a non-negative number, got {tolerance!r}")
+        raise InputError(f"`tolerance` must be a non-negative number, got {tolerance!r}")
     img = np.asarray(image, dtype=np.float64)
     hgt, wid = img.shape[:2]
     f0 = faces - 2 * int(round((1 - start) * faces / 2))
@@ -428,7 +427,7 @@ def plain_overlaps(image: np.ndarray, faces: int, rng: np.random.Generator, **op
     }
 
 
-@register(
+@register_mesh(
     "lawonn",
     "Stylized Image Triangulation (Lawonn & Günther 2019): gradient descent on the color error, "
     "splits, flips",
@@ -453,22 +452,8 @@ def plain_overlaps(image: np.ndarray, faces: int, rng: np.random.Generator, **op
         ),
     ),
 )
-def run(
-    image,
-    faces,
-    *,
-    palette=None,
-    colors="argmax",
-    rng,
-    progress=False,
-    stat="mean",
-    iterations=80,
-    step=3.0,
-    smooth=0.02,
-    tolerance=None,
-    flips="energy",
-):
-    mesh = lawonn_mesh(
+def run(image, faces, rng, progress, iterations=80, step=3.0, smooth=0.02, tolerance=None, flips="energy"):
+    return lawonn_mesh(
         image,
         faces,
         rng,
@@ -479,4 +464,3 @@ def run(
         flips=flips,
         progress=progress,
     )
-    return color_mesh(mesh, image, stat, palette, colors)

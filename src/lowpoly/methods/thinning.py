@@ -44,7 +44,7 @@ def _ranking(image, faces, points, n_superpixels, **kw):
         top = f"{best.max_faces()} faces" if points is None else f"{best.n_candidates} points"
         raise InputError(
             f"method 'thinning' can make at most {top} on this {w}x{h} image (its superpixels give at most "
-            f"{best.n_candidates} candidates); ask for fewer, or a larger --size"
+            f"{best.n_candidates} candidates); ask for fewer, or a larger `size`"
         )
     return best
 
@@ -109,12 +109,9 @@ def _ranking(image, faces, points, n_superpixels, **kw):
 def run(
     image,
     faces,
-    *,
-    palette=None,
-    colors="argmax",
-    rng=None,
-    progress=False,
-    stat="band",
+    coloring,
+    rng,
+    progress,
     points=None,
     contrast=0.0,
     weights=None,
@@ -123,12 +120,13 @@ def run(
     criterion="increment",
 ):
     if faces is not None and points is not None:
-        raise InputError("give --points K or --faces F, not both")
+        raise InputError("give `points` K or `faces` F, not both")
     if faces is None and points is None:
         faces = DEFAULT_FACES
     if weight_mode not in ("keep", "scale", "rank"):
         raise InputError(f"unknown weight mode {weight_mode!r}: use keep, scale or rank")
     at_rank = weights if weight_mode == "rank" else None
+    stat = coloring.stat
     ranking = _ranking(image, faces, points, n_superpixels, criterion=criterion, stat=stat, weights=at_rank)
     at_mesh = None if weight_mode == "rank" else weights
     mode = "keep" if weight_mode == "rank" else weight_mode
@@ -139,6 +137,6 @@ def run(
         weights=at_mesh,
         weight_mode=mode,
         stat=stat,
-        palette=palette,
-        colors=colors,
+        palette=coloring.palette,
+        colors=coloring.colors,
     )
