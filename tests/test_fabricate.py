@@ -234,6 +234,23 @@ def test_stylize_fabricate_flag(tmp_path, capsys):
         assert not (tmp_path / "b.svg").exists()  # checked before any work
 
 
+def test_stylize_output_set_with_fabrication_is_all_or_nothing(tmp_path, capsys, monkeypatch):
+    """A fabrication that fails after the files are written leaves none of the set: no file, no folder."""
+    import lowpoly.fabricate
+
+    def refuse(*args, **kwargs):
+        raise InputError("the design has too many colors for this hoop")
+
+    monkeypatch.setattr(lowpoly.fabricate, "fabricate", refuse)
+    outs = [tmp_path / "a.svg", tmp_path / "a.png"]
+    argv = ["stylize", "example:astronaut", "--method", "delaunay", "--faces", "60", "--size", "48"]
+    argv += ["--palette", "slowly", "-o", str(outs[0]), "-o", str(outs[1])]
+    assert main([*argv, "--fabricate", "embroidery", "--width-mm", "80"]) == 2
+    err = capsys.readouterr().err
+    assert "too many colors" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no file, no folder, no temporary left
+
+
 def test_report_figures_are_consistent():
     m = random_mesh(30)
     rep = fabricate(m, "embroidery", 100)

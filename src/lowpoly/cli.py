@@ -283,13 +283,18 @@ def _cmd_stylize(args) -> int:
             width=args.png_width,
             width_mm=args.svg_width_mm,
         )
-    else:  # files: all or nothing
-        export.save_all(mesh, outs, seams=args.seams, width=args.png_width, width_mm=args.svg_width_mm)
-    if fab_dir is not None:
-        from .fabricate import fabricate
+    else:  # files and the fabrication folder: all or nothing (the folder is made before the files land)
 
-        report = fabricate(mesh, args.fabricate, args.width_mm, fab_dir, image=image)
-        _warn(report)
+        def fabricate_folder():
+            from .fabricate import fabricate
+
+            _warn(fabricate(mesh, args.fabricate, args.width_mm, fab_dir, image=image))
+
+        then = fabricate_folder if fab_dir is not None else None
+        export.save_all(
+            mesh, outs, then=then, seams=args.seams, width=args.png_width, width_mm=args.svg_width_mm
+        )
+    if fab_dir is not None:
         outs = [*outs, f"{fab_dir}/"]
     if not args.quiet:
         print(f"{mesh.n_faces} faces -> {', '.join(outs)}", file=sys.stderr)

@@ -104,10 +104,11 @@ def save(mesh, path, format: str | None = None, **options) -> Path | None:
     return Path(path)
 
 
-def save_all(mesh, paths, **options) -> list[Path]:
+def save_all(mesh, paths, then=None, **options) -> list[Path]:
     """Write `mesh` to every path in `paths` (formats by extension), all or nothing: each is written to a
     temporary file beside it, and they are renamed into place only once every one of them is written, so a
-    failure in any leaves none of the set behind."""
+    failure in any leaves none of the set behind. `then`, if given, is called once the files are written
+    and before they are renamed (e.g. the fabrication folder of the same set): if it fails, none is left."""
     for p in paths:
         format_of(p)
         check_writable(p)
@@ -115,6 +116,8 @@ def save_all(mesh, paths, **options) -> list[Path]:
         temps = [(FORMATS[format_of(p)], stack.enter_context(atomic_path(p))) for p in paths]
         for module, tmp in temps:
             module.save(mesh, tmp, **options)
+        if then is not None:
+            then()
     return [Path(p) for p in paths]
 
 
