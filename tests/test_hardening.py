@@ -85,6 +85,28 @@ def test_alps_density_on_a_small_image():
     _valid(lowpoly.stylize(img, method="alps", faces=128, seed=7, steps=2, refine_steps=0, density=dens), 128)
 
 
+@pytest.mark.parametrize("faces", [2, 3, 5])
+def test_alps_symmetry_refuses_too_few_or_odd_faces_up_front(faces, monkeypatch):
+    """Fuzz case 7063: symmetry with F = 2 asked the half mesh for 1 face (a plain ValueError). Refused before
+    the color plan or the field fit is made."""
+    import lowpoly.methods.alps as alps_mod
+
+    def no_plan(*args, **kwargs):
+        raise AssertionError("the refusal must come before the color plan")
+
+    monkeypatch.setattr(alps_mod, "color_plan", no_plan)
+    img = np.random.default_rng(0).random((70, 85, 3))
+    with pytest.raises(InputError, match="symmetry. needs an even face count of at least 4"):
+        lowpoly.stylize(img, method="alps", faces=faces, palette="#e85667", steps=0, symmetry=True)
+
+
+def test_alps_symmetry_smallest_face_count():
+    img = np.random.default_rng(0).random((70, 85, 3))
+    _valid(
+        lowpoly.stylize(img, method="alps", faces=4, colors="mean", steps=0, refine_steps=3, symmetry=True), 4
+    )
+
+
 def test_alps_more_faces_than_pixels_can_seed():
     """'cannot draw 411 distinct pixels from a 13x13 image': the coarse start is capped by the pixel count."""
     _valid(lowpoly.stylize(np.zeros((13, 13, 3), np.float32), method="alps", faces=300, steps=2), 300)

@@ -118,6 +118,10 @@ def alps(
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
         raise InputError("choose at most one of `symmetry`, `grid` and `circle`")
+    if symmetry and (faces % 2 or faces < 4):  # each face has a mirror twin, each half tiles its rectangle
+        raise InputError(
+            f"`symmetry` needs an even face count of at least 4 (each face has a mirror twin), got {faces}"
+        )
     if not isinstance(steps, int) or steps < 0:
         raise InputError(f"`steps` must be a whole number >= 0, got {steps!r}")
     if not isinstance(refine_steps, int) or refine_steps < 0:
@@ -236,10 +240,6 @@ def _alps(
             simplifier = None
     coarse = simplifier is not None and steps > 0  # simplification happens during the steps
     if symmetry:
-        if faces % 2:
-            raise InputError(
-                f"`symmetry` needs an even face count (each face has a mirror twin), got {faces}"
-            )
         half_w = wid / 2.0
         dsym = 0.5 * (dens + dens[:, ::-1])[:, : max(2, wid // 2)]
         target_faces = faces // 2
