@@ -3,7 +3,7 @@
 Importing this package registers every built-in method in `METHODS` (each module registers itself).
 """
 
-from . import alps, artistic, delaunay, gh98, lawonn, thinning  # noqa: F401
+from . import alps, artistic, delaunay, fit, gh98, lawonn, thinning  # noqa: F401
 from .registry import METHODS, Method, Option, get_method, register
 
 __all__ = ["METHODS", "Method", "Option", "get_method", "register"]

@@ -21,7 +21,9 @@ Examples
 
 from __future__ import annotations
 
+import numpy as np
 import torch
+from numba import njit
 
 
 def _edge_lines(tri: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -57,6 +59,57 @@ def _pairs(tri: torch.Tensor, width: int, height: int) -> tuple[torch.Tensor, to
     return fid, x0[fid] + (local - row * w), y0[fid] + row
 
 
+@njit(cache=True)
+def _classify_kernel(coef, x0, x1, y0, y1, width, inner_f, inner_p, band_f, band_p, band_x, band_y):
+    # one pass over every face's box: pairs deep inside (d >= 0.5) and in the band (-0.5 < d < 0.5)
+    ni = 0
+    nb = 0
+    for f in range(len(coef)):
+        c = coef[f]
+        for y in range(y0[f], y1[f] + 1):
+            cy = y + 0.5
+            for x in range(x0[f], x1[f] + 1):
+                cx = x + 0.5
+                d = min(
+                    c[0] * cx + c[1] * cy - c[6], c[2] * cx + c[3] * cy - c[7], c[4] * cx + c[5] * cy - c[8]
+                )
+                if d >= 0.5:
+                    inner_f[ni] = f
+                    inner_p[ni] = y * width + x
+                    ni += 1
+                elif d > -0.5:
+                    band_f[nb] = f
+                    band_p[nb] = y * width + x
+                    band_x[nb] = cx
+                    band_y[nb] = cy
+                    nb += 1
+    return ni, nb
+
+
+@torch.no_grad()
+def _classified(tri: torch.Tensor, coef: torch.Tensor, width: int, height: int):
+    """(inner faces, inner pixels, band faces, band pixels, band centres x, y) of the (face, pixel) pairs of
+    `_pairs`, split by the pixel centre's distance d: inner (d >= 0.5, full coverage) and band (|d| < 0.5);
+    the rest are dropped. On the CPU a compiled loop does this without materialising every pair of the boxes."""
+    lo = tri.min(dim=1).values
+    hi = tri.max(dim=1).values
+    x0 = (lo[:, 0] - 1.0).ceil().clamp(0, width - 1).long().numpy()
+    x1 = hi[:, 0].floor().clamp(0, width - 1).long().numpy()
+    y0 = (lo[:, 1] - 1.0).ceil().clamp(0, height - 1).long().numpy()
+    y1 = hi[:, 1].floor().clamp(0, height - 1).long().numpy()
+    total = int(((x1 - x0 + 1).clip(0) * (y1 - y0 + 1).clip(0)).sum())
+    inner_f = np.empty(total, np.int64)
+    inner_p = np.empty(total, np.int64)
+    band_f = np.empty(total, np.int64)
+    band_p = np.empty(total, np.int64)
+    c = np.ascontiguousarray(coef.numpy())
+    band_x = np.empty(total, c.dtype)
+    band_y = np.empty(total, c.dtype)
+    ni, nb = _classify_kernel(c, x0, x1, y0, y1, width, inner_f, inner_p, band_f, band_p, band_x, band_y)
+    out = ((inner_f, ni), (inner_p, ni), (band_f, nb), (band_p, nb), (band_x, nb), (band_y, nb))
+    return tuple(torch.from_numpy(a[:n]) for a, n in out)
+
+
 def rasterize(
     vertices: torch.Tensor,
     faces: torch.Tensor,
@@ -85,29 +138,32 @@ def rasterize(
     tri = vertices.index_select(0, faces.reshape(-1)).reshape(-1, 3, 2)
     n, o = _edge_lines(tri)
     coef = torch.cat([n.reshape(-1, 6), o], dim=1)  # per face: n0x n0y n1x n1y n2x n2y o0 o1 o2
-    fid, px, py = _pairs(tri.detach(), width, height)
-    cx = px.to(dt) + 0.5
-    cy = py.to(dt) + 0.5
-    pix = py * width + px
-    with torch.no_grad():
-        c = coef.detach()[fid]
-        d = torch.minimum(
-            torch.minimum(c[:, 0] * cx + c[:, 1] * cy - c[:, 6], c[:, 2] * cx + c[:, 3] * cy - c[:, 7]),
-            c[:, 4] * cx + c[:, 5] * cy - c[:, 8],
-        )
-    inner = d >= 0.5
-    band = (d > -0.5) & ~inner
+    if dev.type == "cpu":
+        inf, inp, bf, bp, bx, by = _classified(tri.detach(), coef.detach(), width, height)
+    else:
+        fid, px, py = _pairs(tri.detach(), width, height)
+        cx = px.to(dt) + 0.5
+        cy = py.to(dt) + 0.5
+        pix = py * width + px
+        with torch.no_grad():
+            c = coef.detach()[fid]
+            d = torch.minimum(
+                torch.minimum(c[:, 0] * cx + c[:, 1] * cy - c[:, 6], c[:, 2] * cx + c[:, 3] * cy - c[:, 7]),
+                c[:, 4] * cx + c[:, 5] * cy - c[:, 8],
+            )
+        inner = d >= 0.5
+        band = (d > -0.5) & ~inner
+        inf, inp = fid[inner], pix[inner]
+        bf, bp = fid[band], pix[band]
+        bx, by = cx[band], cy[band]
     # band pairs: distances recomputed with autograd so positions get gradients; index_select rather than
     # fancy indexing, since its backward is a fast index_add instead of an accumulating index_put
-    bf, bp = fid[band], pix[band]
-    bx, by = cx[band], cy[band]
     cb = coef.index_select(0, bf)
     db = torch.minimum(
         torch.minimum(cb[:, 0] * bx + cb[:, 1] * by - cb[:, 6], cb[:, 2] * bx + cb[:, 3] * by - cb[:, 7]),
         cb[:, 4] * bx + cb[:, 5] * by - cb[:, 8],
     )
     cov = (0.5 + db).clamp(0.0, 1.0).to(colors.dtype)
-    inf, inp = fid[inner], pix[inner]
     npx = width * height
     C = colors.shape[1]
     total = torch.zeros(npx, device=dev, dtype=colors.dtype)
