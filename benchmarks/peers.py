@@ -14,6 +14,7 @@ True
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import time
@@ -42,16 +43,65 @@ def run_triangula(binary: str, image: Path, points: int, seconds: float, workdir
     try:
         proc.wait(timeout=seconds)
     except subprocess.TimeoutExpired:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        _stop(proc)
     used = time.perf_counter() - t
     if not js.exists():
         raise RuntimeError(f"triangula wrote no {js.name} in {seconds:g} s")
-    stem = workdir / "triangula"
+    svg = _render_triangula(binary, js, workdir / "triangula", image)
+    if not svg.exists():
+        raise RuntimeError("triangula render wrote no SVG")
+    return svg, used
+
+
+def run_triangula_snapshots(
+    binary: str,
+    image: Path,
+    points: int,
+    times: tuple[float, ...],
+    workdir: Path,
+    threads: int = 2,
+    cpu_out: dict | None = None,
+) -> dict[float, Path]:
+    """One `triangula run` (`threads` threads, saving every 2 generations), its JSON copied at each of
+    `times` seconds after the start and each copy rendered (`triangula render`) to an SVG: {time: svg}.
+    A copy that catches the file mid-write does not parse and is taken again a moment later. With
+    `cpu_out`, the CPU seconds the run had used at each time are put there ({time: seconds})."""
+    import json
+
+    js = workdir / "triangula.json"
+    cmd = [binary, "run", "-img", str(image), "-out", str(js)]
+    cmd += ["-p", str(points), "-r", "2", "-t", str(threads)]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out, cpu = {}, {}
+    try:
+        for t in sorted(times):
+            time.sleep(max(0.0, t0 + t - time.perf_counter()))
+            for _ in range(200):
+                try:
+                    text = js.read_text()
+                    json.loads(text)
+                    break
+                except (OSError, ValueError):
+                    time.sleep(0.01)
+            else:
+                raise RuntimeError(f"triangula wrote no readable {js.name} by {t:g} s")
+            snap = workdir / f"triangula-{t:g}s.json"
+            snap.write_text(text)
+            out[t] = snap
+            cpu[t] = _cpu_seconds(proc.pid)
+    finally:
+        _stop(proc)
+    svgs = {}
+    for t, snap in out.items():
+        svgs[t] = _render_triangula(binary, snap, workdir / snap.stem, image)
+    if cpu_out is not None:
+        cpu_out.update(cpu)
+    return svgs
+
+
+def _render_triangula(binary: str, js: Path, stem: Path, image: Path) -> Path:
+    """`triangula render` of a saved run to STEM.svg (it appends .svg itself; a stem like 0.5s has a dot)."""
     subprocess.run(
         [binary, "render", "-in", str(js), "-out", str(stem), "-img", str(image)],
         check=True,
@@ -59,20 +109,38 @@ def run_triangula(binary: str, image: Path, points: int, seconds: float, workdir
         stderr=subprocess.DEVNULL,
         timeout=120,
     )
-    svg = stem.with_suffix(".svg")
-    if not svg.exists():
-        raise RuntimeError("triangula render wrote no SVG")
-    return svg, used
+    return stem.parent / f"{stem.name}.svg"
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """Terminate a peer that runs until stopped (killed when it does not exit within 10 s)."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds a running process has used so far (Linux /proc; NaN elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
 
 
 def run_primitive(
-    binary: str, image: Path, shapes: int, size: int, workdir: Path, timeout: float = 600
+    binary: str, image: Path, shapes: int, size: int, workdir: Path, timeout: float = 600, threads: int = 0
 ) -> tuple[Path, float]:
-    """Run primitive with `shapes` triangles (mode 1), output `size` px wide. (svg path, seconds)."""
+    """Run primitive with `shapes` triangles (mode 1), output `size` px wide, on `threads` workers (0: all
+    cores). (svg path, seconds)."""
     svg = workdir / "primitive.svg"
     t = time.perf_counter()
+    workers = ["-j", str(threads)] if threads else []
     subprocess.run(
-        [binary, "-i", str(image), "-o", str(svg), "-n", str(shapes), "-m", "1", "-s", str(size)],
+        [binary, "-i", str(image), "-o", str(svg), "-n", str(shapes), "-m", "1", "-s", str(size), *workers],
         check=True,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,

@@ -2,6 +2,7 @@
 
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,13 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from benchmarks import bench_peers  # noqa: E402
-from benchmarks.peers import find_peer, measure_svg, run_primitive, run_triangula  # noqa: E402
+from benchmarks.peers import (  # noqa: E402
+    find_peer,
+    measure_svg,
+    run_primitive,
+    run_triangula,
+    run_triangula_snapshots,
+)
 
 FAKE_TRIANGULA = """\
 #!{python}
@@ -81,6 +88,17 @@ def test_triangula_svg_is_measured_as_a_mesh(fake_bin, tmp_path):
     m = measure_svg(svg, img, tiling=True)
     assert m["faces"] == 2 and m["valid"] and m["overlaps"] == 0
     assert np.isfinite(m["psnr"]) and m["fairness"] > 0
+
+
+def test_triangula_snapshots_are_taken_at_each_time_and_rendered(fake_bin, tmp_path):
+    path, img = input_png(tmp_path)
+    t = time.perf_counter()
+    svgs = run_triangula_snapshots(find_peer("triangula"), path, 260, (0.3, 0.1), tmp_path, threads=2)
+    assert time.perf_counter() - t >= 0.3
+    assert sorted(svgs) == [0.1, 0.3]
+    assert all(svg.exists() and svg.stem == f"triangula-{k:g}s" for k, svg in svgs.items())
+    assert '"points": 260' in (tmp_path / "triangula-0.3s.json").read_text()
+    assert all(measure_svg(svg, img, tiling=True)["valid"] for svg in svgs.values())
 
 
 def test_primitive_svg_is_measured_as_shapes(fake_bin, tmp_path):

@@ -18,6 +18,8 @@ Examples
 
 from __future__ import annotations
 
+import time
+
 from .._threads import limited_threads
 from ..color.faces import apply_palette
 from ..errors import InputError
@@ -39,7 +41,7 @@ STEPS = 120
             "seconds",
             float,
             None,
-            "stop the steps after this many seconds of fitting (the colors are still solved)",
+            "stop the steps once the run has taken this many seconds (the colors are still solved)",
             metavar="S",
         ),
         Option(
@@ -92,6 +94,7 @@ def run(
         raise InputError(f"--min-angle must be between 0 and 60 degrees, got {min_angle!r}")
     from ..optimize.fit import fit
 
+    began = time.perf_counter()
     start = thinning(
         image, faces or DEFAULT_FACES, colors="mean", stat="mean", rng=rng, n_superpixels=n_superpixels
     )
@@ -114,7 +117,7 @@ def run(
                 start,
                 image,
                 steps=steps,
-                seconds=seconds,
+                seconds=None if seconds is None else seconds - (time.perf_counter() - began),
                 solve=solve,
                 min_angle=min_angle,
                 flip_every=10 if flips else 0,

@@ -74,13 +74,21 @@ def lsq_colors(mesh: Mesh, image: np.ndarray, supersample: int = SUPERSAMPLE) ->
 
     h, w = image.shape[:2]
     s = int(supersample)
-    ids = face_ids(mesh, w * s, h * s)  # sample (j, i) of pixel (y, x) is at (s·y + j, s·x + i)
     F = mesh.n_faces
-    pix = (np.arange(h)[:, None] * w + np.arange(w)[None, :]).repeat(s, 0).repeat(s, 1)
-    keep = ids >= 0
-    key = pix[keep].astype(np.int64) * F + ids[keep]
+    # sample (j, i) of pixel (y, x) is at (s·y + j, s·x + i); most pixels hold one face in all their samples
+    ids = face_ids(mesh, w * s, h * s).reshape(h, s, w, s).transpose(0, 2, 1, 3).reshape(h * w, s * s)
+    pure = (ids == ids[:, :1]).all(1) & (ids[:, 0] >= 0)
+    rows, cols, vals = [np.flatnonzero(pure)], [ids[pure, 0]], [np.ones(int(pure.sum()))]
+    mixed = np.flatnonzero(~pure)
+    sub = ids[mixed]
+    keep = sub >= 0
+    key = np.repeat(mixed, s * s)[keep.ravel()].astype(np.int64) * F + sub[keep]
     uniq, count = np.unique(key, return_counts=True)
-    A = sp.csr_matrix((count / s**2, (uniq // F, uniq % F)), shape=(h * w, F))
+    rows.append(uniq // F)
+    cols.append(uniq % F)
+    vals.append(count / s**2)
+    rows, cols, vals = (np.concatenate(a) for a in (rows, cols, vals))
+    A = sp.csr_matrix((vals, (rows, cols)), shape=(h * w, F))
     mean = mean_colors(mesh, image)
     # a tiny pull towards the means keeps AᵀA invertible for faces with no samples, with no visible effect
     eps = 1e-9 * max(1.0, float(A.sum()) / F)

@@ -6,7 +6,9 @@ three edge lines. A pixel's color is the coverage-weighted mean of its faces' co
 one-pixel band around an edge (|d| < 0.5) carry a gradient with respect to the vertex positions: pixels deep
 inside a face take its color directly (gradient for the color only), and pixels outside are dropped. On a
 valid tiling the two faces on each side of an edge have opposite distances, so their coverages sum to one and
-the normalisation only matters near vertices.
+the normalisation only matters near vertices. On the CPU the pairs are split into inner and band ones by a
+compiled loop (numba) that never materialises the whole boxes: fitting 489 faces at 512² went from ~210 to
+~55 ms per forward and backward pass (one thread); elsewhere torch does the split.
 
 Examples
 --------
