@@ -119,3 +119,10 @@ def test_suite_runs_the_peers_it_finds(fake_bin):
 def test_suite_skips_without_peers(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", str(tmp_path))
     assert "Skipped" in bench_peers.run(quick=True)
+
+
+def test_faithful_suite_skips_without_triangula(tmp_path, monkeypatch):
+    from benchmarks import bench_faithful
+
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert "Skipped" in bench_faithful.run(quick=True)
