@@ -21,6 +21,7 @@ Run (resumable: finished cases are read back from the results file and skipped):
 
     python -m benchmarks.fuzz --cases 10000 --jobs 2
     python -m benchmarks.fuzz --cases 10000 --jobs 2 --write   # also the table in docs/benchmarks.md
+    python -m benchmarks.fuzz --cases 500 --seed 1 --only fit --results out/fuzz-fit.jsonl   # one method
 """
 
 from __future__ import annotations
@@ -42,7 +43,10 @@ RESULTS = REPO / "out" / "fuzz.jsonl"  # /out/ is git-ignored
 DOC = REPO / "docs" / "benchmarks.md"
 START, END = "<!-- fuzz:start -->", "<!-- fuzz:end -->"
 # alps costs ~2 s a case whatever the image (it fits its color field and renders at 256 px): a smaller share
-METHOD_WEIGHTS = {"delaunay": 5, "thinning": 4, "gh98": 4, "lawonn": 4, "artistic": 4, "alps": 1}
+METHOD_WEIGHTS = {"delaunay": 5, "thinning": 4, "gh98": 4, "lawonn": 4, "artistic": 4, "alps": 1, "fit": 0}
+# `fit` came after the 10 000-case campaign: weight 0 keeps every earlier case as it was (a zero weight at the
+# end leaves numpy's draw of the others unchanged); `--only fit` runs a campaign of it alone
+ONLY = os.environ.get("LOWPOLY_FUZZ_ONLY")  # the environment reaches the worker processes too
 MODES = ("argmax", "softmax", "mean", None)
 BUILTIN = ("borkfest", "slowly", "pico-8", "gameboy", "black-white", "grayscale-8")
 DETERMINISM_EVERY = 50
@@ -170,6 +174,13 @@ def _options(rng, method: str) -> dict:
         maybe("eta", float(rng.uniform(0.01, 0.5)), float(rng.choice([0.0, -0.1, 5.0])))
         maybe("lam", float(rng.uniform(0.5, 1)), 2.0)
         maybe("max_constrained", float(rng.uniform(0, 0.6)), -0.5)
+    elif method == "fit":
+        o["steps"] = int(rng.integers(0, 25)) if not odd else int(rng.choice([-1, 0]))
+        maybe("solve", str(rng.choice(["lsq", "mean"])), "bogus")
+        maybe("min_angle", float(rng.uniform(0, 20)), float(rng.choice([-1.0, 90.0])))
+        maybe("flips", bool(rng.random() < 0.5), True)
+        maybe("seconds", float(rng.uniform(0.05, 2)), 0.0)
+        maybe("n_superpixels", int(rng.integers(4, 400)), int(rng.choice([0, -5])))
     elif method == "delaunay":
         maybe("edge_weight", float(rng.uniform(0, 1)), float(rng.choice([-1.0, 2.0])))
         maybe("floor", float(rng.uniform(0, 0.5)), -1.0)
@@ -181,6 +192,8 @@ def make_case(seed: int, index: int) -> dict:
     rng = np.random.default_rng([seed, index])
     names = list(METHOD_WEIGHTS)
     p = np.array([METHOD_WEIGHTS[n] for n in names], float)
+    if ONLY:
+        p = np.array([n in ONLY.split(",") for n in names], float)
     method = str(rng.choice(names, p=p / p.sum()))
     w, h = _size(rng)
     image, family = make_image(rng, w, h)
@@ -194,7 +207,7 @@ def make_case(seed: int, index: int) -> dict:
         size=[None, 512, 128, 64, int(rng.integers(2, 64))][int(rng.integers(5))],
         **_options(rng, method),
     )
-    if method == "alps":  # a bounded cost: alps renders at 256 px whatever the image
+    if method in ("alps", "fit"):  # a bounded cost: alps renders at 256 px whatever the image
         case["size"] = min(case["size"] or 64, 64)
     case["family"] = family
     return case
@@ -522,8 +535,12 @@ def main(argv=None) -> int:
     ap.add_argument("--results", type=Path, default=RESULTS, help="JSON lines, read back to resume")
     ap.add_argument("--write", action="store_true", help="write the table into docs/benchmarks.md")
     ap.add_argument("--show", type=int, default=None, metavar="INDEX", help="print one case's arguments")
+    ap.add_argument("--only", default=None, metavar="METHODS", help="draw only these methods (comma list)")
     ap.add_argument("--report", action="store_true", help="only tabulate the cases already in --results")
     args = ap.parse_args(argv)
+    if args.only:
+        global ONLY
+        ONLY = os.environ["LOWPOLY_FUZZ_ONLY"] = args.only
     if args.show is not None:
         print(_describe(make_case(args.seed, args.show)))
         return 0
