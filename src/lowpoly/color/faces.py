@@ -20,6 +20,8 @@ from ..render.raster import face_ids
 from .palette import Palette
 from .space import srgb_to_oklab
 
+SOLVES = ("lsq", "mean")  # how method `fit` solves its final face colors: least squares or plain means
+
 STATS = ("mean", "band")
 MODES = ("argmax", "softmax", "mean")
 

@@ -21,9 +21,8 @@ from __future__ import annotations
 import time
 
 from .._threads import limited_threads
-from ..color.faces import apply_palette
+from ..color.faces import SOLVES, apply_palette
 from ..errors import InputError
-from ..optimize.fit import SOLVES
 from .registry import Option, register
 from .thinning import DEFAULT_FACES
 from .thinning import run as thinning

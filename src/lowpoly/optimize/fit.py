@@ -40,14 +40,13 @@ import numpy as np
 import torch
 
 from .. import geometry
-from ..color.faces import face_colors
+from ..color.faces import SOLVES, face_colors
 from ..mesh import Mesh
 from ..render.raster import face_ids
 from .optimizer import _State
 from .raster import rasterize
 from .regularizers import fairness_loss
 
-SOLVES = ("lsq", "mean")
 SUPERSAMPLE = 4  # the final render's samples per edge pixel side (`lowpoly.render.raster.render`)
 # the colors of a step are solved on at most this many pixels (a quarter of a 512² photo): the means barely
 # change with the resolution, and solving them at the full one took a third of a step
