@@ -291,7 +291,7 @@ def test_manifest_survives_a_torn_line_and_a_second_batch_is_locked_out(tmp_path
     assert list(Manifest(out).read()) == ["a"]
 
 
-BATCH_JOBS = 24  # 2 photos x 6 face counts x 2 palettes: enough work that a signal lands mid-batch
+BATCH_JOBS = 24  # 2 photos x 6 face counts x 2 palettes
 
 
 def _batch_cmd(out: Path, extra=()) -> list[str]:
@@ -313,7 +313,9 @@ def _wait_rows(out: Path, n: int, proc, timeout: float = 240) -> int:
 
 def test_interrupted_and_killed_batches_resume_without_redoing_anything(tmp_path):
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": SRC}
+    # each job sleeps 0.4 s first (tests/slow_jobs/sitecustomize.py): the signals below land mid-batch
+    slow = str(Path(__file__).parent / "slow_jobs")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, slow]), "LOWPOLY_TEST_JOB_DELAY": "0.4"}
     # 1. Ctrl-C after some jobs: exit 130, summary, nothing half-written left, not even in the staging folder
     proc = subprocess.Popen(_batch_cmd(out), env=env, stderr=subprocess.PIPE, text=True)
     _wait_rows(out, 2, proc)
