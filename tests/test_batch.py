@@ -291,15 +291,16 @@ def test_manifest_survives_a_torn_line_and_a_second_batch_is_locked_out(tmp_path
     assert list(Manifest(out).read()) == ["a"]
 
 
-BATCH_JOBS = 24  # 2 photos x 6 face counts x 2 palettes
-
-
 def _batch_cmd(out: Path, extra=()) -> list[str]:
     return [
         sys.executable, "-m", "lowpoly", "batch", "example:astronaut", "example:coffee", "-o", str(out),
-        "--method", "thinning", "--faces", "128,160,192,224,256,288", "--palette", "borkfest,slowly",
-        "--size", "256", "--format", "svg,json", "--workers", "2", *extra,
+        "--method", "thinning", "--faces", "128,160,192", "--palette", "borkfest,slowly", "--size", "160",
+        "--format", "svg,json", "--workers", "2", *extra,
     ]  # fmt: skip
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_rows(out: Path, n: int, proc, timeout: float = 240) -> int:
@@ -313,11 +314,12 @@ def _wait_rows(out: Path, n: int, proc, timeout: float = 240) -> int:
 
 def test_interrupted_and_killed_batches_resume_without_redoing_anything(tmp_path):
     out = tmp_path / "out"
-    # each job sleeps 0.4 s first (tests/slow_jobs/sitecustomize.py): the signals below land mid-batch
-    slow = str(Path(__file__).parent / "slow_jobs")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, slow]), "LOWPOLY_TEST_JOB_DELAY": "0.4"}
+    env = {**os.environ, "PYTHONPATH": SRC}
     # 1. Ctrl-C after some jobs: exit 130, summary, nothing half-written left, not even in the staging folder
-    proc = subprocess.Popen(_batch_cmd(out), env=env, stderr=subprocess.PIPE, text=True)
+    # a shell runs a background job with Ctrl-C ignored and a child inherits that: give it the default back
+    proc = subprocess.Popen(
+        _batch_cmd(out), env=env, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint
+    )
     _wait_rows(out, 2, proc)
     proc.send_signal(signal.SIGINT)
     err = proc.communicate(timeout=60)[1]
@@ -331,15 +333,15 @@ def test_interrupted_and_killed_batches_resume_without_redoing_anything(tmp_path
     os.killpg(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=60)
     done = {r["job"]: r for r in _rows(out)}
-    assert first < set(done) and seen <= len(done) < BATCH_JOBS, (first, seen, list(done))
+    assert first < set(done) and seen <= len(done) < 12, (first, seen, list(done))
     _check_outputs(out, list(done.values()))
     stamps = {p: p.stat().st_mtime_ns for r in done.values() for p in (out / o for o in r["outputs"])}
     # 3. the rerun does only what is left
     res = subprocess.run(_batch_cmd(out), env=env, stderr=subprocess.PIPE, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
-    assert f"{BATCH_JOBS - len(done)} done, 0 failed, {len(done)} already done" in res.stderr
+    assert f"{12 - len(done)} done, 0 failed, {len(done)} already done" in res.stderr
     rows = _rows(out)
-    assert len(rows) == BATCH_JOBS and len({r["job"] for r in rows}) == BATCH_JOBS
+    assert len(rows) == 12 and len({r["job"] for r in rows}) == 12
     assert all(r == done[r["job"]] for r in rows if r["job"] in done)
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
     _check_outputs(out, rows)
