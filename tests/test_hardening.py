@@ -100,6 +100,15 @@ def test_alps_symmetry_refuses_too_few_or_odd_faces_up_front(faces, monkeypatch)
         lowpoly.stylize(img, method="alps", faces=faces, palette="#e85667", steps=0, symmetry=True)
 
 
+@pytest.mark.parametrize("faces", [14, 18])
+def test_alps_symmetry_on_a_tiny_image_is_refused(faces):
+    """Found by tests/test_fuzz.py in CI: a 3 x 3 image halved into 1.5-px meshes gave a non-manifold mirror
+    (F = 14) or a half mesh one face off its count (F = 18)."""
+    img = np.random.default_rng(4).integers(0, 256, (3, 3, 4), dtype=np.uint8)
+    with pytest.raises(InputError, match="symmetry. needs an image of at least 16 x 8 pixels"):
+        lowpoly.stylize(img, method="alps", faces=faces, seed=4, steps=0, refine_steps=0, symmetry=True)
+
+
 def test_alps_symmetry_smallest_face_count():
     img = np.random.default_rng(0).random((70, 85, 3))
     _valid(

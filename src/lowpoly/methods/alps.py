@@ -118,6 +118,10 @@ def alps(
 
     if sum(map(bool, (symmetry, grid, circle))) > 1:
         raise InputError("choose at most one of `symmetry`, `grid` and `circle`")
+    if symmetry and (image.shape[1] < 16 or image.shape[0] < 8):  # each half gets a mesh of its own
+        raise InputError(
+            f"`symmetry` needs an image of at least 16 x 8 pixels, got {image.shape[1]} x {image.shape[0]}"
+        )
     if symmetry and (faces % 2 or faces < 4):  # each face has a mirror twin, each half tiles its rectangle
         raise InputError(
             f"`symmetry` needs an even face count of at least 4 (each face has a mirror twin), got {faces}"
