@@ -82,25 +82,23 @@ class Plan:
 
     def on_features(self, mesh, share: float = 0.3) -> np.ndarray:
         """(F,) bool: faces of `mesh` (over the plan's left part when narrower) mostly on a kept feature."""
-        from ..render.raster import face_ids
-
-        w, h = int(round(mesh.width)), int(round(mesh.height))
-        ids = face_ids(mesh, w, h).ravel()
-        feat = self.features[:h, :w].ravel()
-        ok = ids >= 0
-        total = np.bincount(ids[ok], minlength=mesh.n_faces)
-        hit = np.bincount(ids[ok], weights=feat[ok], minlength=mesh.n_faces)
-        return hit > share * np.maximum(total, 1)
+        return self._mostly(mesh, self.features, share, int(round(mesh.width)), int(round(mesh.height)))
 
     def face_subject(self, mesh) -> np.ndarray:
         """(F,) bool: faces of `mesh` (over the plan's left part when narrower) mostly on the subject."""
+        return self._mostly(mesh, self.subject, 0.5, self.index.shape[1], self.index.shape[0])
+
+    @staticmethod
+    def _mostly(mesh, mask: np.ndarray, share: float, w: int, h: int) -> np.ndarray:
+        """(F,) bool: faces of `mesh`, drawn at w × h, with more than `share` of their pixels in `mask`."""
         from ..render.raster import face_ids
 
-        ids = face_ids(mesh, self.index.shape[1], self.index.shape[0]).ravel()
+        ids = face_ids(mesh, w, h).ravel()
+        inside = mask[:h, :w].ravel()
         ok = ids >= 0
         total = np.bincount(ids[ok], minlength=mesh.n_faces)
-        hit = np.bincount(ids[ok], weights=self.subject.ravel()[ok], minlength=mesh.n_faces)
-        return hit > 0.5 * np.maximum(total, 1)
+        hit = np.bincount(ids[ok], weights=inside[ok], minlength=mesh.n_faces)
+        return hit > share * np.maximum(total, 1)
 
     def face_index(self, mesh) -> np.ndarray:
         """(F,) the plan's majority palette index over each face's pixels of `mesh` (same size as the plan)."""

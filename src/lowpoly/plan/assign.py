@@ -60,14 +60,20 @@ def matched(means: np.ndarray, area: np.ndarray, palette: np.ndarray, lightness_
     return out
 
 
+def chroma_hue2(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Squared chroma and hue (CIE ΔH form) differences (..., ) of Oklab colors, and whether `y` is the more
+    colorful (for weights that cost a gain of chroma more than a loss)."""
+    cx, cy = np.hypot(x[..., 1], x[..., 2]), np.hypot(y[..., 1], y[..., 2])
+    dab2 = (x[..., 1] - y[..., 1]) ** 2 + (x[..., 2] - y[..., 2]) ** 2
+    return (cx - cy) ** 2, np.maximum(dab2 - (cx - cy) ** 2, 0.0), cy > cx
+
+
 def color_distance2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Weighted squared Oklab difference (..., ) split into lightness, chroma and hue (CIE ΔH form), so a
     chromatic part keeps its hue family rather than only its lightness."""
-    cx, cy = np.hypot(x[..., 1], x[..., 2]), np.hypot(y[..., 1], y[..., 2])
-    dab2 = (x[..., 1] - y[..., 1]) ** 2 + (x[..., 2] - y[..., 2]) ** 2
-    dh2 = np.maximum(dab2 - (cx - cy) ** 2, 0.0)
-    chroma_w = np.where(cy > cx, CHROMA_GAIN_WEIGHT, CHROMA_WEIGHT)
-    return (x[..., 0] - y[..., 0]) ** 2 + chroma_w * (cx - cy) ** 2 + HUE_WEIGHT * dh2
+    dc2, dh2, gain = chroma_hue2(x, y)
+    chroma_w = np.where(gain, CHROMA_GAIN_WEIGHT, CHROMA_WEIGHT)
+    return (x[..., 0] - y[..., 0]) ** 2 + chroma_w * dc2 + HUE_WEIGHT * dh2
 
 
 def energy_terms(means, area, border, is_bg, palette, lightness_range=None):

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..color.space import srgb_to_oklab
-from .assign import CHROMA_WEIGHT, HUE_WEIGHT
+from .assign import CHROMA_WEIGHT, HUE_WEIGHT, chroma_hue2
 
 FAMILY = 0.12  # largest chroma-and-hue difference (weighted Oklab) between two tones of one ramp
 RAMP_STEP = (0.04, 0.32)  # lightness difference a ramp neighbour may have from its color
@@ -31,10 +31,8 @@ BACKGROUND_SWITCH = 0.95  # the same for the background: it is shaded sparingly
 
 
 def _hue_chroma2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    cx, cy = np.hypot(x[..., 1], x[..., 2]), np.hypot(y[..., 1], y[..., 2])
-    dab2 = (x[..., 1] - y[..., 1]) ** 2 + (x[..., 2] - y[..., 2]) ** 2
-    dh2 = np.maximum(dab2 - (cx - cy) ** 2, 0.0)
-    return CHROMA_WEIGHT * (cx - cy) ** 2 + HUE_WEIGHT * dh2
+    dc2, dh2, _ = chroma_hue2(x, y)
+    return CHROMA_WEIGHT * dc2 + HUE_WEIGHT * dh2
 
 
 def ramp_of(palette: np.ndarray) -> np.ndarray:
