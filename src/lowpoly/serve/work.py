@@ -8,6 +8,7 @@ result (`lowpoly.serve.jobs`).
 
 from __future__ import annotations
 
+import gc
 import io
 import tempfile
 import threading
@@ -98,6 +99,10 @@ def warm_up() -> None:
     img = np.random.default_rng(0).random((32, 32, 3)).astype(np.float32)
     rank(img, n_superpixels=30)
     stylize(img, method="alps", faces=20, palette="borkfest", steps=2, refine_steps=1, size=None)
+    # torch and numba leave ~600 000 long-lived objects; a full collection walking them all paused a slider
+    # redraw for ~0.5 s now and then. Frozen, they are never scanned again (only new objects are).
+    gc.collect()
+    gc.freeze()
 
 
 # -- thinning: rank once, then any face count --------------------------------------------------------------
