@@ -45,6 +45,8 @@ CASES: dict[str, dict] = {
     "lawonn/argmax": dict(method="lawonn", faces=120, colors="argmax", iterations=10),
     "lawonn/softmax": dict(method="lawonn", faces=120, colors="softmax", iterations=10, flips="delaunay"),
     "lawonn/mean": dict(method="lawonn", faces=120, palette=None, iterations=10),
+    "fit/argmax": dict(method="fit", faces=120, colors="argmax", steps=6, n_superpixels=300),
+    "fit/mean": dict(method="fit", faces=120, palette=None, steps=6, n_superpixels=300, solve="mean"),
     "gh98/argmax": dict(method="gh98", faces=120, colors="argmax"),
     "gh98/mean": dict(method="gh98", faces=120, palette=None, cell=4.0),
     "gh98/plan": dict(method="gh98", faces=120, colors="plan"),
