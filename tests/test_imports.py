@@ -10,12 +10,9 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src"
 PKG = SRC / "lowpoly"
 # dependency cycles through function-level imports only (so not import cycles; the module-level graph has
-# none): optimize.optimizer imports refine inside optimize() and refine the optimizer's private _render and
-# _barycenters inside its function (to go when the optimizer's state gets its own module); Mesh's notebook
-# view (_repr_svg_) calls export.svg, and importing it runs the export package, whose formats take a Mesh
-# (by design: the views belong on the Mesh, the formats in export/)
+# none): Mesh's notebook view (_repr_svg_) calls export.svg, and importing it runs the export package,
+# whose formats take a Mesh (by design: the views belong on the Mesh, the formats in export/)
 KNOWN_CYCLES = [
-    {"lowpoly.optimize.optimizer", "lowpoly.optimize.refine"},
     {"lowpoly.mesh", "lowpoly.export", "lowpoly.export.json", "lowpoly.export.svg"},
 ]
 

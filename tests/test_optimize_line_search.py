@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from lowpoly.mesh import Mesh
 from lowpoly.optimize.line_search import face_areas, min_angles, safe_step
-from lowpoly.optimize.optimizer import _State
+from lowpoly.optimize.state import State
 from lowpoly.sampling import border_points
 from lowpoly.triangulate import delaunay
 
@@ -24,7 +24,7 @@ def test_accepts_a_harmless_step_unchanged():
     m = _mesh(0)
     v = torch.tensor(m.vertices)
     new = v + 1e-4
-    st_ = _State(m, None, "cpu", False)
+    st_ = State(m, None, "cpu", False)
     new = st_.project(v, new)
     out = safe_step(v, new, torch.tensor(m.faces), 0.0, 0.0)
     assert torch.equal(out, new)
@@ -55,7 +55,7 @@ def test_a_single_inverting_vertex_is_held_and_the_rest_move():
 def test_random_adversarial_steps_keep_the_mesh_valid(seed, scale, min_area, min_angle):
     m = _mesh(seed % 7)
     f = torch.tensor(m.faces)
-    state = _State(m, None, "cpu", False)
+    state = State(m, None, "cpu", False)
     v = torch.tensor(m.vertices)
     rng = np.random.default_rng(seed)
     thr_angle = math.radians(min_angle)
@@ -76,7 +76,7 @@ def test_thresholds_hold_faces_that_would_shrink():
     f = torch.tensor(m.faces)
     v = torch.tensor(m.vertices)
     centre = v.mean(0)
-    new = _State(m, None, "cpu", False).project(v, centre + (v - centre) * 0.9)  # pull everything inward
+    new = State(m, None, "cpu", False).project(v, centre + (v - centre) * 0.9)  # pull everything inward
     out = safe_step(v, new, f, 4.0, 0.0)
     a = face_areas(out, f)
     assert bool((a >= torch.clamp(face_areas(v, f), max=4.0)).all())

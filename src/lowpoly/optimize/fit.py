@@ -43,9 +43,9 @@ from .. import geometry
 from ..color.faces import SOLVES, face_colors
 from ..mesh import Mesh
 from ..render.raster import face_ids
-from .optimizer import _State
 from .raster import rasterize
 from .regularizers import fairness_loss
+from .state import State
 
 SUPERSAMPLE = 4  # the final render's samples per edge pixel side (`lowpoly.render.raster.render`)
 # the colors of a step are solved on at most this many pixels (a quarter of a 512² photo): the means barely
@@ -311,7 +311,7 @@ def fit(
     targets = {}
     scales = render_schedule(steps, levels)
     min_ang = math.radians(min_angle)
-    state = _State(mesh, None, torch.device("cpu"), False)
+    state = State(mesh, None, torch.device("cpu"), False)
     V = torch.nn.Parameter(state.V.clone())
     opt = torch.optim.Adam([V], lr=lr)
     decay = (final_lr / lr) ** (1.0 / max(steps - 1, 1))
@@ -346,7 +346,7 @@ def fit(
         if relocate_every and (step + 1) % relocate_every == 0 and step < relocate_until * steps:
             cur = state.mesh.replace(vertices=V.detach().numpy())
             new = relocate(cur, img, round(relocate_share * cur.n_faces), min_area, min_angle)
-            state = _State(new, None, state.dev, False)
+            state = State(new, None, state.dev, False)
             V = torch.nn.Parameter(state.V.clone())
             opt = torch.optim.Adam([V], lr=lr * decay**step)
         if callback is not None:
@@ -360,11 +360,11 @@ def fit(
     return out.replace(colors=solve_colors(out, img, solve)).validate(min_area=None)
 
 
-def _flipped(state: _State, V: torch.Tensor, image: np.ndarray, min_area: float, min_angle: float) -> _State:
+def _flipped(state: State, V: torch.Tensor, image: np.ndarray, min_area: float, min_angle: float) -> State:
     """The state after `error_flips` at positions `V` (the same state when nothing flipped)."""
     v = V.detach().numpy()
     faces, made = error_flips(v, state.mesh.faces, image, min_area, min_angle)
     if not made:
         return state
     mesh = state.mesh.replace(vertices=v, faces=faces)
-    return _State(mesh, None, state.dev, False)
+    return State(mesh, None, state.dev, False)

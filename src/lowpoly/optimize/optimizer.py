@@ -30,15 +30,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from .. import geometry
 from ..errors import MeshError
 from ..mesh import Mesh
 from .color_field import ColorField
 from .flips import delaunay_flips
 from .guidance import Guidance
-from .line_search import safe_step
-from .raster import rasterize
-from .regularizers import border_loss, fairness_loss
+from .refine import refine
+from .regularizers import fairness_loss
+from .state import Canvas, State
 
 
 @dataclass
@@ -90,83 +89,6 @@ def schedule(start: int, end: int, steps: int, rounds: int, until: float = 0.6) 
         t = max(1, round(i * last / rounds)) - 1
         out[t] = end if i == rounds else int(round(start * (end / start) ** (i / rounds)))
     return out
-
-
-class _State:
-    """Torch tensors of the current topology (rebuilt after each simplification)."""
-
-    def __init__(self, mesh: Mesh, locked: np.ndarray | None, dev, mirror: bool):
-        self.mesh = mesh
-        self.dev = dev
-        self.V = torch.tensor(mesh.vertices, dtype=torch.float64, device=dev)
-        self.faces = torch.tensor(mesh.faces, dtype=torch.long, device=dev)
-        tol = 1e-9 * max(mesh.width, mesh.height)
-        sides = geometry.border_sides(mesh.vertices, mesh.width, mesh.height, tol)
-        self.sides = torch.tensor(sides, device=dev)
-        self.corner = torch.tensor(sides.sum(1) >= 2, device=dev)
-        self.locked = torch.zeros(len(mesh.vertices), dtype=torch.bool, device=dev)
-        if locked is not None:
-            self.locked |= torch.tensor(np.asarray(locked, bool), device=dev)
-        idx, ax, val = [], [], []
-        for k, (a, value) in enumerate(((0, 0.0), (1, 0.0), (0, mesh.width), (1, mesh.height))):
-            on = np.flatnonzero(sides[:, k])
-            idx.append(on)
-            ax.append(np.full(len(on), a))
-            val.append(np.full(len(on), value))
-        self.b_idx = torch.tensor(np.concatenate(idx), dtype=torch.long, device=dev)
-        self.b_ax = torch.tensor(np.concatenate(ax), dtype=torch.long, device=dev)
-        self.b_val = torch.tensor(np.concatenate(val), dtype=torch.float64, device=dev)
-        if mirror:  # render the mirror image too: vertices x → 2·w − x, faces reversed
-            n = len(self.V)
-            self.mirror_faces = torch.cat([self.faces, (self.faces + n)[:, [0, 2, 1]]])
-        else:
-            self.mirror_faces = None
-
-    @torch.no_grad()
-    def project(self, prev: torch.Tensor, new: torch.Tensor) -> torch.Tensor:
-        """Border vertices back on their sides, corners and locked vertices where they were, all inside."""
-        m = self.mesh
-        out = new.clone()
-        s = self.sides
-        out[s[:, 0], 0] = 0.0
-        out[s[:, 1], 1] = 0.0
-        out[s[:, 2], 0] = m.width
-        out[s[:, 3], 1] = m.height
-        out[:, 0] = out[:, 0].clamp(0.0, m.width)
-        out[:, 1] = out[:, 1].clamp(0.0, m.height)
-        hold = self.corner | self.locked
-        out[hold] = prev[hold]
-        return out
-
-    def border_loss(self, V: torch.Tensor) -> torch.Tensor:
-        """The soft border term of Eq. 5 for positions `V` of this topology."""
-        return border_loss(V, self.b_idx, self.b_ax, self.b_val)
-
-    def safe_update(self, V: torch.Tensor, loss: torch.Tensor, optimizers, min_area: float, min_angle: float):
-        """One gradient step of `optimizers` on `loss`, after which `V` is projected (`project`) and cut back
-        by the line search (`safe_step`): every iterate stays a valid tiling."""
-        for opt in optimizers:
-            opt.zero_grad()
-        loss.backward()
-        prev = V.detach().clone()
-        for opt in optimizers:
-            opt.step()
-        with torch.no_grad():
-            V.copy_(safe_step(prev, self.project(prev, V.detach()), self.faces, min_area, min_angle))
-
-
-def _render(state: _State, V: torch.Tensor, colors: torch.Tensor, scale: float, size: tuple[int, int]):
-    w, h = size
-    Vr = (V * scale).float()  # render in float32; the positions themselves stay float64 for exact checks
-    colors = colors.float()
-    if state.mirror_faces is None:
-        return rasterize(Vr, state.faces, colors, w, h)
-    mv = torch.stack([2 * state.mesh.width * scale - Vr[:, 0], Vr[:, 1]], 1)
-    return rasterize(torch.cat([Vr, mv]), state.mirror_faces, torch.cat([colors, colors]), w, h)
-
-
-def _barycenters(V: torch.Tensor, faces: torch.Tensor, domain: torch.Tensor) -> torch.Tensor:
-    return (V.index_select(0, faces.reshape(-1)).reshape(-1, 3, 2).mean(1) / domain).float()
 
 
 def optimize(
@@ -258,104 +180,119 @@ def optimize(
         )
     if plan and simplify is None:
         from ..simplify import simplify  # noqa: PLC0415  (the simplifier is an optional stage)
-    full_w = mesh.width * (2 if mirror else 1)
-    scale = render_size / max(full_w, mesh.height)
-    size = (max(2, int(round(full_w * scale))), max(2, int(round(mesh.height * scale))))
-    domain = torch.tensor([full_w, mesh.height], dtype=torch.float64, device=dev)
     min_ang = math.radians(min_angle)
-
-    state = _State(mesh, locked, dev, mirror)
-    Vp = torch.nn.Parameter(state.V.clone())
-    opt_v = torch.optim.Adam([Vp], lr=lr)
+    state = State(mesh, locked, dev, mirror, Canvas.of(mesh.width, mesh.height, render_size, mirror, dev))
+    V, opt_v = state.positions(lr)
     opt_f = torch.optim.Adam(color_field.parameters(), lr=field_lr)
-    history = []
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=steps + refine_steps, desc="alps", unit="step", leave=False)
-
-    def report(step, g, V):  # log, check and show one step (main loop and refinement alike)
-        history.append((g, state.mesh.n_faces))
-        if callback is not None:
-            meta = {**state.mesh.meta, "loss": g}
-            callback(step, state.mesh.replace(vertices=V.detach().cpu().numpy(), meta=meta))
-        if bar is not None:
-            bar.set_postfix(loss=f"{g:.4g}", faces=state.mesh.n_faces * (2 if mirror else 1))
-            bar.update(1)
-
+    log = _Log(steps + refine_steps, mirror, progress, callback)
     for step in range(steps):
         color_field.temperature = 1.0 - (1.0 - sharpen) * step / max(steps - 1, 1)
-        if step in plan:
-            with torch.no_grad():
-                cols = (
-                    color_field.colors(_barycenters(Vp.detach(), state.faces, domain)).double().cpu().numpy()
-                )
-            cur = state.mesh.replace(vertices=Vp.detach().cpu().numpy(), colors=np.clip(cols, 0, 1))
-            vlocked = None if locked is None else state.locked.cpu().numpy()
-            wts = None
-            if density is not None:
-                dh, dw = density.shape
-                vv = cur.vertices
-                xi = np.clip((vv[:, 0] / cur.width * dw).astype(int), 0, dw - 1)
-                yi = np.clip((vv[:, 1] / cur.height * dh).astype(int), 0, dh - 1)
-                wts = density[yi, xi]
-            new, vmap, _ = simplify(
-                cur,
-                plan[step],
-                weights=wts,
-                locked=vlocked,
-                safe=True,
-                min_area=min_area,
-                min_angle=min_angle,
-                return_maps=True,
+        if step in plan:  # fewer, larger faces; the positions' optimizer starts afresh on the new topology
+            state = simplify_round(
+                state, V, color_field, plan[step], simplify, density, min_area, min_angle, flips
             )
-            if new.n_faces != plan[step]:
-                raise MeshError([f"the simplifier made {new.n_faces} faces, {plan[step]} were asked for"])
-            if flips:
-                new = new.replace(faces=delaunay_flips(new.vertices, new.faces, min_area)).validate()
-            if locked is not None:
-                locked = vlocked[vmap]
-            state = _State(new, locked, dev, mirror)
-            Vp = torch.nn.Parameter(state.V.clone())
-            opt_v = torch.optim.Adam([Vp], lr=lr)
-        colors = color_field.colors(_barycenters(Vp, state.faces, domain))
-        img = _render(state, Vp, colors, scale, size)
-        g = guidance(img)
+            V, opt_v = state.positions(lr)
+        colors = color_field.colors(state.barycenters(V))
+        g = guidance(state.render(V, colors))
         loss = (
             g
-            + weights.fairness * fairness_loss(Vp, state.faces)
-            + weights.border * state.border_loss(Vp)
+            + weights.fairness * fairness_loss(V, state.faces)
+            + weights.border * state.border_loss(V)
             + weights.palette * color_field.palette_loss()
         )
-        state.safe_update(Vp, loss, (opt_v, opt_f), min_area, min_ang)
-        report(step, float(g.detach()), Vp)
+        state.safe_update(V, loss, (opt_v, opt_f), min_area, min_ang)
+        log(step, float(g.detach()), state.mesh, V)
     with torch.no_grad():
-        bc = _barycenters(Vp.detach(), state.faces, domain)
+        bc = state.barycenters(V.detach())
         soft = np.clip(color_field.colors(bc).double().cpu().numpy(), 0, 1)
         idx = color_field.argmax(bc).cpu().numpy()
-    out = state.mesh.replace(vertices=Vp.detach().cpu().numpy(), colors=soft, palette_index=None)
+    out = state.mesh.replace(vertices=V.detach().cpu().numpy(), colors=soft, palette_index=None)
     hard, field_idx = out, idx
     if refine_steps > 0:
-        from .refine import refine  # noqa: PLC0415  (refine imports this module's helpers)
-
         Vh, idx = refine(
             state,
-            Vp,
+            V,
             color_field,
             guidance,
             steps=refine_steps,
-            scale=scale,
-            size=size,
-            domain=domain,
             lr=lr,
             border_weight=weights.border,
             min_area=min_area,
             min_angle=min_ang,
             fairness=refine_fairness,
-            on_step=lambda k, g, V: report(steps + k, g, V),
+            on_step=lambda k, g, V: log(steps + k, g, state.mesh, V),
         )
         hard = state.mesh.replace(vertices=Vh.cpu().numpy(), colors=soft, palette_index=None)
-    if bar is not None:
-        bar.close()
-    return Result(out, soft, idx, history, hard, field_idx)
+    log.close()
+    return Result(out, soft, idx, log.history, hard, field_idx)
+
+
+def simplify_round(
+    state: State,
+    V: torch.Tensor,
+    color_field: ColorField,
+    faces: int,
+    simplify,
+    density: np.ndarray | None,
+    min_area: float,
+    min_angle: float,
+    flips: bool,
+) -> State:
+    """One simplification round (Sec. 3.4): the mesh at positions `V`, colored by the field, collapsed by
+    `simplify` to exactly `faces` faces with the line search's thresholds (`density` scaling each vertex's
+    quadric, locked vertices kept), then Delaunay flips; the new topology's state."""
+    with torch.no_grad():
+        cols = color_field.colors(state.barycenters(V.detach())).double().cpu().numpy()
+    cur = state.mesh.replace(vertices=V.detach().cpu().numpy(), colors=np.clip(cols, 0, 1))
+    locked = state.locked_array()
+    wts = None
+    if density is not None:  # sampled at the vertices
+        dh, dw = density.shape
+        vv = cur.vertices
+        xi = np.clip((vv[:, 0] / cur.width * dw).astype(int), 0, dw - 1)
+        yi = np.clip((vv[:, 1] / cur.height * dh).astype(int), 0, dh - 1)
+        wts = density[yi, xi]
+    new, vmap, _ = simplify(
+        cur,
+        faces,
+        weights=wts,
+        locked=locked,
+        safe=True,
+        min_area=min_area,
+        min_angle=min_angle,
+        return_maps=True,
+    )
+    if new.n_faces != faces:
+        raise MeshError([f"the simplifier made {new.n_faces} faces, {faces} were asked for"])
+    if flips:
+        new = new.replace(faces=delaunay_flips(new.vertices, new.faces, min_area)).validate()
+    return state.rebuilt(new, None if locked is None else locked[vmap])
+
+
+class _Log:
+    """The run's history of (guidance loss, faces), the callback and the progress bar, step by step (the
+    main loop and the refinement alike)."""
+
+    def __init__(self, total: int, mirror: bool, progress: bool, callback):
+        self.history = []
+        self.callback = callback
+        self.faces_per_face = 2 if mirror else 1  # the bar counts the whole (mirrored) result's faces
+        self.bar = None
+        if progress:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc="alps", unit="step", leave=False)
+
+    def __call__(self, step: int, g: float, mesh: Mesh, V: torch.Tensor):
+        self.history.append((g, mesh.n_faces))
+        if self.callback is not None:
+            self.callback(
+                step, mesh.replace(vertices=V.detach().cpu().numpy(), meta={**mesh.meta, "loss": g})
+            )
+        if self.bar is not None:
+            self.bar.set_postfix(loss=f"{g:.4g}", faces=mesh.n_faces * self.faces_per_face)
+            self.bar.update(1)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()

@@ -35,6 +35,7 @@ from ..color.faces import face_colors
 from ..mesh import Mesh
 from .modes import mirror as mirrored
 from .regularizers import mean_fairness
+from .state import State
 
 
 def palette_assignment(
@@ -61,15 +62,12 @@ def palette_assignment(
 
 
 def refine(
-    state,
+    state: State,
     V: torch.Tensor,
     color_field,
     guidance,
     *,
     steps: int,
-    scale: float,
-    size: tuple[int, int],
-    domain: torch.Tensor,
     lr: float,
     border_weight: float,
     min_area: float,
@@ -79,20 +77,19 @@ def refine(
     reassign: int = 5,
     on_step=None,
 ) -> tuple[torch.Tensor, np.ndarray]:
-    """`steps` refinement steps from positions `V` on the optimizer's `state`; (positions, palette indices).
+    """`steps` refinement steps from positions `V` on the optimizer's `state` (with its canvas); (positions,
+    palette indices).
 
     `min_angle` is in radians; `pixel_weight` weighs a plain sRGB squared error against the guidance's
     target image on top of the guidance (the error PSNR measures); `on_step(step, loss, V)` is called after
     every step."""
-    from .optimizer import _barycenters, _render
-
     pal = color_field.palette
     target = getattr(guidance, "image", None)
     target_np = None
     if target is not None:
         target = target.detach().float()
         target_np = target.cpu().numpy()
-    mirror = state.mirror_faces is not None
+    mirror = state.mirror
     m = state.mesh
     V = torch.nn.Parameter(V.detach().clone())
     opt = torch.optim.Adam([V], lr=lr)
@@ -101,7 +98,7 @@ def refine(
     def assign():
         with torch.no_grad():
             if target_np is None:
-                return color_field.argmax(_barycenters(V.detach(), state.faces, domain)).cpu().numpy()
+                return color_field.argmax(state.barycenters(V.detach())).cpu().numpy()
             return palette_assignment(
                 V.detach().cpu().numpy(), m.faces, m.width, m.height, target_np, pal.cpu().numpy(), mirror
             )
@@ -112,7 +109,7 @@ def refine(
         if step % reassign == 0:
             idx = assign()
             colors = pal[torch.as_tensor(idx, device=pal.device)]
-        img = _render(state, V, colors, scale, size)
+        img = state.render(V, colors)
         g = guidance(img)
         if target is not None and pixel_weight > 0:
             g = g + pixel_weight * ((img - target) ** 2).mean()
