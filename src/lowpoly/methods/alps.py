@@ -19,6 +19,8 @@ Examples
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .._check import check_device
@@ -27,15 +29,16 @@ from ..errors import InputError
 from ..image import load_image, resize
 from ..mesh import Mesh
 from ..optimize.factory import GUIDANCE_OPTIONS, build_guidance, guidance_options
-from ..plan import DETAIL, Plan, color_plan
+from ..plan import Plan, color_plan
 from ..plan.islands import merge_islands
 from ..plan.shade import shade
 from ..sampling import border_count, border_points
 from ..sampling.stipple import saliency_density, stipple
 from ..triangulate import delaunay
+from .alps_config import ANGLE_TOL, SHARPEN, AlpsConfig
 from .registry import Option, register
 
-SHARPEN = 0.3  # final softmax temperature: the softmax version reads as flat palette colors, as ALPS' do
+__all__ = ["alps", "AlpsConfig", "SHARPEN", "initial_mesh", "run"]
 
 
 def initial_mesh(
@@ -79,57 +82,36 @@ def alps(
     colors: str = "argmax",
     rng: np.random.Generator | None = None,
     progress: bool = False,
-    steps: int = 250,
-    symmetry: bool = False,
-    grid: bool = False,
-    circle: bool = False,
-    density=None,
-    gamma: float = 1.0,
-    ratio: float = 3.0,
-    render_size: int = 256,
-    fairness: float | None = None,
-    min_angle: float = 10.0,
-    device: str = "cpu",
     guidance=None,
     simplify=None,
     cpu_threads: int | None = 1,
     callback=None,
     both: bool = False,
-    refine_steps: int = 100,
-    plan=True,
-    detail: float = DETAIL,
-    sharpen: float = SHARPEN,
-    subject=None,
+    config: AlpsConfig | None = None,
+    **settings,
 ) -> Mesh:
     """An ALPS low-poly mesh of exactly `faces` faces over `image` (float sRGB, H×W×3).
 
+    The run's settings are an `AlpsConfig` (`config`), each of whose fields can also be given as a keyword
+    (``steps=250``, ``refine_steps=100``, ``symmetry``/``grid``/``circle``, ``density``, ``gamma``,
+    ``ratio``, ``render_size``, ``fairness``, ``min_angle``, ``device``, ``plan``, ``detail``, ``sharpen``,
+    ``subject``), overriding `config`'s. See the module docstring for the modes.
+
     `guidance` replaces the default `ImageGuidance` (any ``loss(rendered) -> scalar``); `simplify` the
-    default `lowpoly.simplify.simplify`. See the module docstring for the modes. `cpu_threads` bounds
-    torch's CPU threads during the run (1 by default: the steps are small, and on a shared CPU more threads
-    spin against other processes; None keeps torch's setting). With `both` the result is a dict of the
+    default `lowpoly.simplify.simplify`. `cpu_threads` bounds torch's CPU threads during the run (1 by
+    default: the steps are small, and on a shared CPU more threads spin against other processes; None keeps
+    torch's setting). With `both` the result is a dict of the
     'softmax' and 'argmax' meshes of the same run (Sec. 3.2). `refine_steps` more steps refine the argmax
     version's positions for exact palette colors (`lowpoly.optimize.refine`; 0 = the paper's plain argmax
     of the field on the softmax geometry). `plan` is the color plan the optimizer steers towards
     (`lowpoly.plan`): True makes one from `detail` and `subject`, a `Plan` is used as given, False steers
     towards the palette-mapped photo as the paper does. `sharpen` is the softmax temperature reached by the
     end of the run (1 = the paper's softmax)."""
-    check_device(device)
+    cfg = AlpsConfig.of(config, **settings)
+    check_device(cfg.device)
     import torch
 
-    if sum(map(bool, (symmetry, grid, circle))) > 1:
-        raise InputError("choose at most one of `symmetry`, `grid` and `circle`")
-    if symmetry and (image.shape[1] < 16 or image.shape[0] < 8):  # each half gets a mesh of its own
-        raise InputError(
-            f"`symmetry` needs an image of at least 16 x 8 pixels, got {image.shape[1]} x {image.shape[0]}"
-        )
-    if symmetry and (faces % 2 or faces < 4):  # each face has a mirror twin, each half tiles its rectangle
-        raise InputError(
-            f"`symmetry` needs an even face count of at least 4 (each face has a mirror twin), got {faces}"
-        )
-    if not isinstance(steps, int) or steps < 0:
-        raise InputError(f"`steps` must be a whole number >= 0, got {steps!r}")
-    if not isinstance(refine_steps, int) or refine_steps < 0:
-        raise InputError(f"`refine_steps` must be a whole number >= 0, got {refine_steps!r}")
+    cfg.check(image.shape, faces)
     rng = rng or np.random.default_rng(0)
     seed = int(rng.integers(2**31))
     import numba
@@ -144,30 +126,14 @@ def alps(
         outs = _alps(
             image,
             faces,
+            replace(cfg, refine_steps=cfg.refine_steps if (both or colors == "argmax") else 0),
             palette=palette,
-            colors=colors,
             rng=rng,
             seed=seed,
             progress=progress,
-            steps=steps,
-            symmetry=symmetry,
-            grid=grid,
-            circle=circle,
-            density=density,
-            gamma=gamma,
-            ratio=ratio,
-            render_size=render_size,
-            fairness=fairness,
-            min_angle=min_angle,
-            device=device,
             guidance=guidance,
             simplify=simplify,
             callback=callback,
-            refine_steps=refine_steps if (both or colors == "argmax") else 0,
-            use_plan=plan,
-            detail=detail,
-            sharpen=sharpen,
-            subject=subject,
         )
     finally:
         torch.set_num_threads(threads)
@@ -177,55 +143,48 @@ def alps(
     return outs["argmax" if colors == "argmax" else "softmax"]
 
 
-def _alps(
-    image,
-    faces,
-    *,
-    palette,
-    colors,
-    rng,
-    seed,
-    progress,
-    steps,
-    symmetry,
-    grid,
-    circle,
-    density,
-    gamma,
-    ratio,
-    render_size,
-    fairness,
-    min_angle,
-    device,
-    guidance,
-    simplify,
-    callback,
-    refine_steps,
-    use_plan,
-    detail,
-    sharpen,
-    subject,
-):
+def _start_mesh(cfg: AlpsConfig, wid: int, hgt: int, faces: int, dens: np.ndarray, rng, coarse: bool):
+    """The mode's initial mesh (Sec. 3.1, 4.3), its face count to reach, the density the simplifier sees
+    and the locked vertices (circle mode); `coarse`: the simplifier brings it down during the steps."""
+    from ..optimize.modes import circle_mesh, grid_mesh
+
+    if cfg.symmetry:
+        half_w = wid / 2.0
+        dsym = 0.5 * (dens + dens[:, ::-1])[:, : max(2, wid // 2)]
+        target_faces = faces // 2
+        start = _start_faces(target_faces, cfg.ratio, half_w * hgt) if coarse else target_faces
+        return initial_mesh(half_w, hgt, start, dsym, rng), target_faces, dsym, None
+    if cfg.grid:
+        return grid_mesh(wid, hgt, faces), faces, dens, None
+    if cfg.circle:
+        mesh, locked = circle_mesh(wid, hgt, faces, rng)
+        return mesh, faces, dens, locked
+    start = _start_faces(faces, cfg.ratio, wid * hgt) if coarse else faces
+    return initial_mesh(wid, hgt, start, dens, rng), faces, dens, None
+
+
+def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidance, simplify, callback):
     import torch
 
     from ..optimize.color_field import ColorField, fit_field
     from ..optimize.guidance import ImageGuidance
-    from ..optimize.modes import circle_mesh, grid_mesh, mirror
-    from ..optimize.optimizer import Weights, optimize
+    from ..optimize.modes import mirror
+    from ..optimize.optimizer import optimize
 
     torch.manual_seed(seed)
     hgt, wid = image.shape[:2]
+    steps, device, symmetry = cfg.steps, cfg.device, cfg.symmetry
     pal = palette if palette is not None else parse_palette("auto:16", image, seed % 1000)
     # the guidance target: the color plan (subject, bold regions, palette colors chosen per part), or with
     # plan=False the input mapped softly onto the palette (Sec. 4.1.1); at the render resolution
-    the_plan = use_plan if isinstance(use_plan, Plan) else None
-    if use_plan is True:
-        the_plan = color_plan(image, pal, subject=subject, detail=detail, seed=seed, faces=faces)
-    if the_plan is not None and density is None:
+    the_plan = cfg.plan if isinstance(cfg.plan, Plan) else None
+    if cfg.plan is True:
+        the_plan = color_plan(image, pal, subject=cfg.subject, detail=cfg.detail, seed=seed, faces=faces)
+    if the_plan is not None and cfg.density is None:
         dens = the_plan.density()
     else:
-        dens = _density_map(density, image, gamma)
-    s = render_size / max(wid, hgt)
+        dens = _density_map(cfg.density, image, cfg.gamma)
+    s = cfg.render_size / max(wid, hgt)
     rw, rh = max(2, int(round(wid * s))), max(2, int(round(hgt * s)))
     target_np = resize(the_plan.rgb if the_plan is not None else pal.map_image(image, "soft"), rw, rh)
     target = torch.tensor(target_np, dtype=torch.float32, device=device)
@@ -233,9 +192,7 @@ def _alps(
         ColorField(torch.tensor(pal.colors, dtype=torch.float32), seed=seed).to(device), target, seed=seed
     )
     guide = build_guidance(guidance, ImageGuidance(target), steps=steps, device=device)
-    w = Weights() if fairness is None else Weights(fairness=fairness)
-    locked = None
-    fixed = grid or circle
+    fixed = cfg.grid or cfg.circle
     simplifier = simplify
     if simplifier is None and not fixed:
         try:
@@ -243,24 +200,8 @@ def _alps(
         except ImportError:  # no simplifier stage: start at F faces and keep the topology
             simplifier = None
     coarse = simplifier is not None and steps > 0  # simplification happens during the steps
-    if symmetry:
-        half_w = wid / 2.0
-        dsym = 0.5 * (dens + dens[:, ::-1])[:, : max(2, wid // 2)]
-        target_faces = faces // 2
-        start = _start_faces(target_faces, ratio, half_w * hgt) if coarse else target_faces
-        mesh = initial_mesh(half_w, hgt, start, dsym, rng)
-        dens_opt = dsym
-    elif grid:
-        mesh, target_faces, dens_opt = grid_mesh(wid, hgt, faces), faces, dens
-    elif circle:
-        mesh, locked = circle_mesh(wid, hgt, faces, rng)
-        target_faces, dens_opt = faces, dens
-    else:
-        target_faces = faces
-        start = _start_faces(faces, ratio, wid * hgt) if coarse else faces
-        mesh = initial_mesh(wid, hgt, start, dens, rng)
-        dens_opt = dens
-    min_area = max(0.5, 1.0 * (max(wid, hgt) / 512.0) ** 2)  # ≥ 1 px² at 512 px, never under 0.5 px²
+    mesh, target_faces, dens_opt, locked = _start_mesh(cfg, wid, hgt, faces, dens, rng, coarse)
+    min_area = cfg.min_area(wid, hgt)
     # the line search never shrinks a face below min(min_area, its area before the step), and collapses and
     # flips make none under min_area: on a tiny image whose first mesh already has smaller faces, the floor
     # the result can promise is that mesh's smallest face
@@ -270,21 +211,15 @@ def _alps(
         guide,
         field,
         faces=target_faces,
-        steps=steps,
-        render_size=render_size,
-        weights=w,
+        config=cfg.optimizer(min_area, cfg.refine_steps),
         density=dens_opt,
         locked=locked,
         mirror=symmetry,
         fixed_topology=fixed or not coarse,
-        min_area=min_area,
-        min_angle=min_angle,
         simplify=simplifier,
         device=device,
         progress=progress,
         callback=callback,
-        refine_steps=refine_steps,
-        sharpen=sharpen,
     )
     outs = {}
     keep = palette is not None
@@ -305,13 +240,13 @@ def _alps(
             out = mirror(out)
         # final check: valid, and no sliver under the area floor (a MeshError is a bug, never a warning)
         out.validate(min_area=floor)
-        sharp = int((np.degrees(out.angles.min(axis=1)) < min_angle - 1e-6).sum())
+        sharp = int((np.degrees(out.angles.min(axis=1)) < cfg.min_angle - ANGLE_TOL).sum())
         out.meta["alps"] = {
             "steps": steps,
-            "refine_steps": refine_steps if hard else 0,
+            "refine_steps": cfg.refine_steps if hard else 0,
             "loss": res.history[-1][0] if res.history else None,
             "faces_under_min_angle": sharp,
-            "min_angle": min_angle,
+            "min_angle": cfg.min_angle,
         }
         outs[mode] = out
     return outs
@@ -321,20 +256,27 @@ def _alps(
     "alps",
     "ALPS optimizer: stippled Delaunay, color field, safe gradient steps, fine-to-coarse simplification",
     options=(
-        Option("--steps", "steps", int, 250, "optimization steps"),
+        Option("--steps", "steps", int, AlpsConfig.steps, "optimization steps"),
         Option(
             "--refine-steps",
             "refine_steps",
             int,
-            100,
+            AlpsConfig.refine_steps,
             "extra steps fitting the argmax version's geometry to exact palette colors (0: paper's argmax)",
         ),
-        Option("--symmetry", "symmetry", None, False, "exact vertical mirror symmetry", action="store_true"),
+        Option(
+            "--symmetry",
+            "symmetry",
+            None,
+            AlpsConfig.symmetry,
+            "exact vertical mirror symmetry",
+            action="store_true",
+        ),
         Option(
             "--grid",
             "grid",
             None,
-            False,
+            AlpsConfig.grid,
             "Eulerian grid, fixed topology (needs an even --faces)",
             action="store_true",
         ),
@@ -342,7 +284,7 @@ def _alps(
             "--circle",
             "circle",
             None,
-            False,
+            AlpsConfig.circle,
             "a fixed ring of vertices; only the inside moves",
             action="store_true",
         ),
@@ -350,21 +292,21 @@ def _alps(
             "--density",
             "density",
             str,
-            None,
+            AlpsConfig.density,
             "grayscale image: where to put detail (white = more)",
             metavar="MAP",
         ),
-        Option("--gamma", "gamma", float, 1.0, "density contrast (> 1 concentrates detail)"),
-        Option("--fairness", "fairness", float, 0.02, "weight of the triangle-fairness term"),
+        Option("--gamma", "gamma", float, AlpsConfig.gamma, "density contrast (> 1 concentrates detail)"),
+        Option("--fairness", "fairness", float, AlpsConfig.fairness, "weight of the triangle-fairness term"),
         Option(
             "--no-plan",
             "plan",
             None,
-            True,
+            AlpsConfig.plan,
             "no color plan: steer towards the palette-mapped photo (the paper's image guidance)",
             action="store_false",
         ),
-        Option("--device", "device", str, "cpu", "torch device: cpu or cuda"),
+        Option("--device", "device", str, AlpsConfig.device, "torch device: cpu or cuda"),
         *GUIDANCE_OPTIONS,
     ),
     default_stat="mean",

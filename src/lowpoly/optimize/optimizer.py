@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -33,20 +33,12 @@ import torch
 from ..errors import MeshError
 from ..mesh import Mesh
 from .color_field import ColorField
+from .config import OptimizeConfig, Weights
 from .flips import delaunay_flips
 from .guidance import Guidance
 from .refine import refine
 from .regularizers import fairness_loss
 from .state import Canvas, State
-
-
-@dataclass
-class Weights:
-    """Loss weights of Eq. 5 (the guidance has weight 1)."""
-
-    fairness: float = 0.02
-    border: float = 1.0
-    palette: float = 1e-4
 
 
 def _renamed(old: str, new: str) -> property:
@@ -97,27 +89,16 @@ def optimize(
     color_field: ColorField,
     *,
     faces: int,
-    steps: int = 300,
-    render_size: int = 256,
-    lr: float = 0.5,
-    field_lr: float = 0.003,
-    weights: Weights | None = None,
-    rounds: int = 6,
-    until: float = 0.6,
+    config: OptimizeConfig | None = None,
     density: np.ndarray | None = None,
     locked: np.ndarray | None = None,
     mirror: bool = False,
     fixed_topology: bool = False,
-    min_area: float = 1.0,
-    min_angle: float = 10.0,
     simplify=None,
-    flips: bool = True,
     device: str | torch.device = "cpu",
     progress: bool = False,
     callback=None,
-    refine_steps: int = 0,
-    refine_fairness: float = 0.905,
-    sharpen: float = 1.0,
+    **settings,
 ) -> Result:
     """Optimize `mesh` (and the color field) under `guidance` down to exactly `faces` faces.
 
@@ -131,16 +112,10 @@ def optimize(
         Palette color field (already fitted to the target, Sec. 3.2); it is trained further here.
     faces : int
         Exact face count of the result (of the half mesh in `mirror` mode).
-    steps : int
-        Gradient steps.
-    render_size : int
-        Longer side of the render the loss sees (of the full mirrored image in `mirror` mode).
-    lr, field_lr : float
-        Adam step sizes for the positions (working pixels) and the field.
-    weights : Weights
-        λ_fairness, λ_border, λ_palette of Eq. 5.
-    rounds, until : int, float
-        Simplification rounds and the share of the steps over which they are spread (Sec. 3.4).
+    config : OptimizeConfig, optional
+        The settings (steps, render size, step sizes, loss weights, schedule, line-search thresholds,
+        refinement, sharpening); each of its fields can also be given as a keyword (``steps=50``), which
+        overrides `config`'s.
     density : (H, W) array, optional
         Per-vertex quadric scaling for the simplifier (Sec. 3.4), sampled at the vertices.
     locked : (V,) bool array, optional
@@ -149,12 +124,8 @@ def optimize(
         The mesh is the left half of a vertically symmetric result (Sec. 4.3).
     fixed_topology : bool
         Never simplify (grid and circle modes); `mesh` must then have `faces` faces.
-    min_area, min_angle : float
-        Line-search thresholds (px² of the working image, degrees; Sec. 3.3).
     simplify : callable, optional
         ``simplify(mesh, faces, ...) -> Mesh`` (default `lowpoly.simplify.simplify`).
-    flips : bool
-        Delaunay edge flips after each simplification round (`lowpoly.optimize.flips`; beyond the paper).
     device : str or torch.device
         'cpu' or 'cuda'.
     progress : bool
@@ -162,17 +133,13 @@ def optimize(
     callback : callable, optional
         ``callback(step, mesh)`` after every step with the current (uncolored) mesh, e.g. to check it; the
         step's guidance loss is in ``mesh.meta["loss"]``.
-    refine_steps, refine_fairness : int, float
-        Steps of the argmax refinement after the main loop (`lowpoly.optimize.refine`; 0: the argmax
-        version is the field's argmax on the softmax geometry, as in the paper) and its mean-fairness target.
-    sharpen : float
-        Final softmax temperature of the color field, reached linearly over the main loop (1: the paper's
-        softmax; lower values make the softmax version read as flat palette colors).
     """
-    weights = weights or Weights()
+    cfg = replace(config or OptimizeConfig(), **settings)
+    steps, lr, refine_steps, min_area = cfg.steps, cfg.lr, cfg.refine_steps, cfg.min_area
+    weights = cfg.weights or Weights()  # None: the default weights
     dev = torch.device(device)
     color_field = color_field.to(dev)
-    plan = {} if fixed_topology else schedule(mesh.n_faces, faces, steps, rounds, until)
+    plan = {} if fixed_topology else schedule(mesh.n_faces, faces, steps, cfg.rounds, cfg.until)
     if (fixed_topology or not plan) and mesh.n_faces != faces:
         raise ValueError(
             f"the mesh has {mesh.n_faces} faces but {faces} are asked for and it cannot be "
@@ -180,16 +147,16 @@ def optimize(
         )
     if plan and simplify is None:
         from ..simplify import simplify  # noqa: PLC0415  (the simplifier is an optional stage)
-    min_ang = math.radians(min_angle)
-    state = State(mesh, locked, dev, mirror, Canvas.of(mesh.width, mesh.height, render_size, mirror, dev))
+    min_ang = math.radians(cfg.min_angle)
+    state = State(mesh, locked, dev, mirror, Canvas.of(mesh.width, mesh.height, cfg.render_size, mirror, dev))
     V, opt_v = state.positions(lr)
-    opt_f = torch.optim.Adam(color_field.parameters(), lr=field_lr)
+    opt_f = torch.optim.Adam(color_field.parameters(), lr=cfg.field_lr)
     log = _Log(steps + refine_steps, mirror, progress, callback)
     for step in range(steps):
-        color_field.temperature = 1.0 - (1.0 - sharpen) * step / max(steps - 1, 1)
+        color_field.temperature = 1.0 - (1.0 - cfg.sharpen) * step / max(steps - 1, 1)
         if step in plan:  # fewer, larger faces; the positions' optimizer starts afresh on the new topology
             state = simplify_round(
-                state, V, color_field, plan[step], simplify, density, min_area, min_angle, flips
+                state, V, color_field, plan[step], simplify, density, min_area, cfg.min_angle, cfg.flips
             )
             V, opt_v = state.positions(lr)
         colors = color_field.colors(state.barycenters(V))
@@ -219,7 +186,7 @@ def optimize(
             border_weight=weights.border,
             min_area=min_area,
             min_angle=min_ang,
-            fairness=refine_fairness,
+            fairness=cfg.refine_fairness,
             on_step=lambda k, g, V: log(steps + k, g, state.mesh, V),
         )
         hard = state.mesh.replace(vertices=Vh.cpu().numpy(), colors=soft, palette_index=None)
