@@ -484,7 +484,7 @@ def test_generate_size_is_parsed_or_refused(text):
     try:
         w, h = parse_size(text)
     except InputError as e:
-        assert "--size" in str(e)
+        assert "`size`" in str(e)  # the parameter; the CLI shows it as --size
         return
     assert 16 <= w <= 8192 and 16 <= h <= 8192
     assert parse_size(f"{w}x{h}") == (w, h)

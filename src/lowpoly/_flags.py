@@ -7,6 +7,8 @@ Examples
 '--steps must be a whole number >= 0, got -1'
 >>> to_flags("`lam` must be a share between 0 and 1; `n_superpixels` too")
 '--lambda must be a share between 0 and 1; --superpixels too'
+>>> to_flags("`flips` must be delaunay or energy; `plan` is an option of `method` alps")
+'--flips must be delaunay or energy; --no-plan is an option of --method alps'
 """
 
 from __future__ import annotations
@@ -14,8 +16,8 @@ from __future__ import annotations
 import re
 
 _PARAM = re.compile(r"`([a-z][a-z0-9_]*)`")
-# parameters of stylize / fabricate whose flag is not the keyword with dashes
-_CORE = {"kind": "--as"}
+# parameters of stylize / fabricate / batch whose flag is not the keyword with dashes
+_CORE = {"kind": "--as", "formats": "--format"}
 
 
 def flag_of(name: str) -> str:
@@ -23,10 +25,10 @@ def flag_of(name: str) -> str:
     from .fabricate import KINDS
     from .methods import METHODS
 
-    for entry in [*METHODS.values(), *KINDS.values()]:
-        for o in entry.options:
-            if o.dest == name and o.action != "store_false":  # --no-plan sets plan; `plan` reads as --plan
-                return o.flag
+    options = [o for entry in [*METHODS.values(), *KINDS.values()] for o in entry.options if o.dest == name]
+    # a flag that takes the value first (lawonn's --flips), then one that turns it off (--no-plan)
+    for o in sorted(options, key=lambda o: o.action == "store_false"):
+        return o.flag
     return _CORE.get(name, "--" + name.replace("_", "-"))
 
 

@@ -12,6 +12,7 @@ import textwrap
 
 from ._flags import to_flags
 from .errors import InputError
+from .options import DEFAULT_FACES, DEFAULT_SIZE
 
 EPILOG_STYLIZE = """\
 examples:
@@ -151,7 +152,11 @@ def _stylize_flags(p) -> None:
         + " (default: alps, the best art; delaunay is the fast baseline)",
     )
     p.add_argument(
-        "--faces", type=_positive_int, default=None, metavar="F", help="exact triangle count (default 512)"
+        "--faces",
+        type=_positive_int,
+        default=None,
+        metavar="F",
+        help=f"exact triangle count (default {DEFAULT_FACES})",
     )
     p.add_argument(
         "--palette",
@@ -194,9 +199,9 @@ def _stylize_flags(p) -> None:
     p.add_argument(
         "--size",
         type=_positive_int,
-        default=512,
+        default=DEFAULT_SIZE,
         metavar="PX",
-        help="work with the longer side at most PX pixels; output keeps the input's size (default 512)",
+        help=f"work with the longer side at most PX pixels; output keeps the input's size (default {DEFAULT_SIZE})",
     )
     p.add_argument(
         "--no-palette-match",
@@ -255,7 +260,7 @@ def _cmd_stylize(args) -> int:
     fab_dir = _fabricate_target(args)
     faces = args.faces
     if faces is None and not (method.faces_optional and options):
-        faces = 512
+        faces = DEFAULT_FACES
     progress = not args.quiet and sys.stderr.isatty()
     image = streams.read_input(args.input)
     mesh = stylize(
@@ -499,14 +504,24 @@ def _add_compare(sub) -> None:
         "-o", "--output", required=True, metavar="SHEET", help="contact sheet (.png .jpg .pdf .svg)"
     )
     p.add_argument(
-        "--faces", type=_positive_int, default=512, metavar="F", help="exact triangle count (default 512)"
+        "--faces",
+        type=_positive_int,
+        default=DEFAULT_FACES,
+        metavar="F",
+        help=f"exact triangle count (default {DEFAULT_FACES})",
     )
     p.add_argument(
         "--palette", default=None, metavar="P", help="palette as in `lowpoly stylize` (default: none)"
     )
     p.add_argument("--colors", choices=("argmax", "softmax", "mean"), default=None, help="color mode")
     p.add_argument("--seed", type=_positive_int, default=0, help="random seed (default 0)")
-    p.add_argument("--size", type=_positive_int, default=512, metavar="PX", help="working size (default 512)")
+    p.add_argument(
+        "--size",
+        type=_positive_int,
+        default=DEFAULT_SIZE,
+        metavar="PX",
+        help=f"working size (default {DEFAULT_SIZE})",
+    )
     p.add_argument(
         "--clip-model",
         default=None,

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .options import DEFAULT_FACES, DEFAULT_SIZE
 
 SHEET_FORMATS = (".png", ".jpg", ".jpeg", ".pdf", ".svg")
 
@@ -44,11 +45,11 @@ def check_methods(names) -> list[str]:
 def compare(
     image,
     methods,
-    faces: int = 512,
+    faces: int = DEFAULT_FACES,
     palette=None,
     colors: str | None = None,
     seed: int = 0,
-    size: int | None = 512,
+    size: int | None = DEFAULT_SIZE,
     scorer=None,
     prompt: str | None = None,
     progress: bool = False,

@@ -26,6 +26,8 @@ from ._check import check_faces, check_seed
 from .color.palette import parse_palette
 from .errors import InputError, MeshError
 from .mesh import Mesh
+from .methods.alps_config import AlpsConfig
+from .options import DEFAULT_FACES, DEFAULT_SIZE
 
 DEFAULT_PALETTE = "pico-8"
 
@@ -54,24 +56,24 @@ def parse_size(text) -> tuple[int, int]:
     try:
         w, h = (int(s), int(s)) if "x" not in s else (int(v) for v in s.split("x", 1))
     except ValueError:
-        raise InputError(f"--size {text!r}: give PX or WxH in pixels, e.g. 512 or 768x512") from None
+        raise InputError(f"`size` {text!r}: give PX or WxH in pixels, e.g. 512 or 768x512") from None
     if w < 16 or h < 16 or w > 8192 or h > 8192:
-        raise InputError(f"--size {text!r}: each side must be 16 to 8192 pixels")
+        raise InputError(f"`size` {text!r}: each side must be 16 to 8192 pixels")
     return w, h
 
 
 def generate(
     prompt: str,
-    faces: int = 512,
+    faces: int = DEFAULT_FACES,
     *,
     model,
     controlnet=None,
     palette=DEFAULT_PALETTE,
     colors: str = "argmax",
-    size=512,
+    size=DEFAULT_SIZE,
     seed: int = 0,
-    steps: int = 250,
-    refine_steps: int = 100,
+    steps: int = AlpsConfig.steps,
+    refine_steps: int = AlpsConfig.refine_steps,
     device: str = "cpu",
     progress: bool = False,
     config=None,
@@ -93,7 +95,7 @@ def generate(
         )
     pal = parse_palette(palette if palette is not None else DEFAULT_PALETTE)
     if colors not in ("argmax", "softmax"):
-        raise InputError(f"--colors {colors}: generate makes palette colors, use argmax or softmax")
+        raise InputError(f"`colors` {colors}: generate makes palette colors, use argmax or softmax")
     rng = np.random.default_rng(seed)
     plan = guidance_plan(
         "sds",
@@ -160,14 +162,28 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--controlnet", default=None, metavar="PATH", help="depth ControlNet (fed an all-zero map)"
     )
-    p.add_argument("--faces", type=int, default=512, metavar="F", help="exact triangle count (default 512)")
+    p.add_argument(
+        "--faces",
+        type=int,
+        default=DEFAULT_FACES,
+        metavar="F",
+        help=f"exact triangle count (default {DEFAULT_FACES})",
+    )
     p.add_argument(
         "--palette", default=DEFAULT_PALETTE, metavar="P", help=f"palette (default {DEFAULT_PALETTE})"
     )
     p.add_argument("--colors", choices=("argmax", "softmax"), default="argmax", help="color mode")
-    p.add_argument("--size", default="512", metavar="PX|WxH", help="canvas size in pixels (default 512)")
-    p.add_argument("--steps", type=int, default=250, help="optimization steps (default 250)")
-    p.add_argument("--refine-steps", type=int, default=100, help="argmax refinement steps (default 100)")
+    p.add_argument(
+        "--size",
+        default=str(DEFAULT_SIZE),
+        metavar="PX|WxH",
+        help=f"canvas size in pixels (default {DEFAULT_SIZE})",
+    )
+    steps, refine = AlpsConfig.steps, AlpsConfig.refine_steps
+    p.add_argument("--steps", type=int, default=steps, help=f"optimization steps (default {steps})")
+    p.add_argument(
+        "--refine-steps", type=int, default=refine, help=f"argmax refinement steps (default {refine})"
+    )
     p.add_argument("--cfg", type=float, default=40.0, help="classifier-free guidance scale (default 40)")
     p.add_argument("--negative-prompt", default="", metavar="TEXT", help="unconditional text of CFG")
     p.add_argument(

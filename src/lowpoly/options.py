@@ -10,6 +10,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+# what every entry point (CLI, Python API, batch, web app) uses when not told
+DEFAULT_FACES = 512  # exact triangle count
+DEFAULT_SIZE = 512  # working size: the longer side, in pixels
+
 
 @dataclass(frozen=True)
 class Option:

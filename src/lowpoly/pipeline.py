@@ -24,10 +24,9 @@ from .errors import InputError, MeshError
 from .image import load_image, resize, working_size
 from .mesh import Mesh
 from .methods import get_method
+from .options import DEFAULT_FACES, DEFAULT_SIZE
 from .plan import DETAIL, Plan
 
-DEFAULT_SIZE = 512
-DEFAULT_FACES = 512
 COLOR_MODES = (*MODES, "plan")  # plan: the color plan's palette color per face, for any method
 
 
@@ -43,7 +42,7 @@ def makes_plan(method, colors: str | None, options: dict) -> bool:
 def stylize(
     image,
     method: str = "alps",
-    faces: int | None = 512,
+    faces: int | None = DEFAULT_FACES,
     palette=None,
     colors: str | None = None,
     seed: int = 0,

@@ -26,6 +26,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ..errors import InputError
+from ..options import DEFAULT_SIZE
 from .jobs import DEFAULTS, FORMATS, make_jobs
 from .manifest import Manifest, is_done, settings
 
@@ -50,7 +51,7 @@ def batch(
     colors=None,
     stat=None,
     seed=0,
-    size=512,
+    size=DEFAULT_SIZE,
     palette_match: bool = True,
     formats="svg",
     seams: bool = True,
@@ -152,12 +153,12 @@ def run_batch(
         raise InputError(f"output {str(out)!r} is a file; give a folder for the batch (-o OUT_DIR)")
     workers = cpu_count() if workers is None else workers
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InputError(f"--workers must be a whole number >= 1, got {workers!r}")
+        raise InputError(f"`workers` must be a whole number >= 1, got {workers!r}")
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
-        raise InputError(f"--retries must be a whole number >= 0, got {retries!r}")
+        raise InputError(f"`retries` must be a whole number >= 0, got {retries!r}")
     if dask_return and not dask:
         raise InputError(
-            "--dask-return is for --dask ADDRESS|local; local workers write the files themselves"
+            "`dask_return` is for `dask` ADDRESS|local; local workers write the files themselves"
         )
     executor = _executor(dask)
     jobs = make_jobs(inputs, sweeps, _check_export(export), out_dir=out)
@@ -210,7 +211,7 @@ def _executor(dask):
     try:
         from .cluster import run_dask
     except ImportError:
-        raise InputError("--dask needs dask.distributed: pip install 'lowpoly[dask]'") from None
+        raise InputError("`dask` needs dask.distributed: pip install 'lowpoly[dask]'") from None
     return lambda jobs, out, on_result, workers, retries, address, ret: run_dask(
         jobs, out, on_result, address, workers, retries, ret
     )
@@ -224,7 +225,7 @@ def _check_export(export: dict) -> dict:
     bad = [f for f in fmts if f not in FORMATS]
     if bad or not fmts:
         raise InputError(
-            f"unknown output format {', '.join(bad)!r}: use --format with any of {', '.join(FORMATS)}"
+            f"unknown output format {', '.join(bad)!r}: use `formats` with any of {', '.join(FORMATS)}"
         )
     ex["formats"] = list(dict.fromkeys(fmts))
     kind, width = ex.get("fabricate"), ex.get("width_mm")
@@ -232,10 +233,10 @@ def _check_export(export: dict) -> dict:
         from ..fabricate import check_width, get_kind
 
         if kind is None:
-            raise InputError("--width-mm is for --fabricate KIND; add --fabricate mosaic (or stencil, ...)")
+            raise InputError("`width_mm` is for `fabricate` KIND; add `fabricate` mosaic (or stencil, ...)")
         get_kind(kind)
         if width is None:
-            raise InputError(f"--fabricate {kind} needs the physical width: add --width-mm W (in mm)")
+            raise InputError(f"`fabricate` {kind} needs the physical width: add `width_mm` W (in mm)")
         ex["width_mm"] = check_width(width)
     if ex.get("svg_width_mm") is not None:
         from ..fabricate import check_width

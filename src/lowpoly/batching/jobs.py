@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..options import DEFAULT_FACES, DEFAULT_SIZE
 from ..plan import DETAIL
 
 # what a folder is searched for; a file named directly or matched by a glob is taken whatever its name
@@ -43,12 +44,11 @@ DEFAULTS = {
     "colors": None,
     "stat": None,
     "seed": 0,
-    "size": 512,
+    "size": DEFAULT_SIZE,
     "palette_match": True,
     "detail": DETAIL,
     "subject": None,
 }
-DEFAULT_FACES = 512
 _NAMED_BARE = ("palette", "faces", "method")
 _UNSAFE = re.compile(r"[^A-Za-z0-9.+-]+")
 
@@ -174,13 +174,13 @@ def make_jobs(inputs, sweeps: dict[str, list] | None = None, export: dict | None
         sweeps.setdefault(k, [v])
     for k, vals in sweeps.items():
         if not vals:
-            raise InputError(f"{_flag(k)} has no values; give at least one")
+            raise InputError(f"`{k}` has no values; give at least one")
     methods = [get_method(m) for m in sweeps["method"]]
     for dest in [k for k in sweeps if k not in CORE]:
         if not any(dest in {o.dest for o in m.options} for m in methods):
             owners = [m.name for m in METHODS.values() if dest in {o.dest for o in m.options}]
             raise InputError(
-                f"{_flag(dest)} is an option of --method {' or '.join(owners) or '(none)'}, "
+                f"`{dest}` is an option of `method` {' or '.join(owners) or '(none)'}, "
                 f"not of {', '.join(sweeps['method'])}"
             )
     resolved = {spec: _check_palette(spec) for spec in sweeps["palette"]}

@@ -65,7 +65,7 @@ class Palette:
         colors = np.asarray(colors, dtype=np.float64).reshape(-1, 3)
         if len(colors) == 0:
             raise InputError(
-                "the palette is empty: give at least one color, e.g. --palette '#000000,#ffffff'"
+                "the palette is empty: give at least one color, e.g. `palette` '#000000,#ffffff'"
             )
         if not np.all(np.isfinite(colors)) or colors.min() < 0 or colors.max() > 1:
             raise InputError("palette colors must be sRGB values in [0, 1]")

@@ -45,6 +45,7 @@ from ..color.space import lab_to_srgb, srgb_to_lab
 from ..errors import InputError
 from ..image import resize
 from ..mesh import Mesh
+from ..options import DEFAULT_FACES
 from ..sampling import border_count, border_points, image_signature
 from ..sampling.cvt import BOTTOM, FIXED, FREE, LEFT, RIGHT, TOP, relax
 from ..sampling.edges import Constraints, constrained_edges, edge_chains, simplify_all
@@ -54,7 +55,6 @@ from .registry import Option, register
 
 log = logging.getLogger(__name__)
 
-DEFAULT_FACES = 512  # without --faces or --points, as for every method
 GEOMETRY_MAX_SIDE = 2048  # the mesh is built at most this large; colors are read at full working size
 
 

@@ -23,8 +23,8 @@ import time
 from .._threads import limited_threads
 from ..color.faces import SOLVES, apply_palette
 from ..errors import InputError
+from ..options import DEFAULT_FACES
 from .registry import Option, register
-from .thinning import DEFAULT_FACES
 from .thinning import run as thinning
 
 STEPS = 120

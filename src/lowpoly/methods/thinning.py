@@ -18,11 +18,10 @@ Examples
 from __future__ import annotations
 
 from ..errors import InputError
+from ..options import DEFAULT_FACES
 from ..thinning import rank
 from ..thinning.ranking import CRITERIA
 from .registry import Option, register
-
-DEFAULT_FACES = 512
 
 
 def _ranking(image, faces, points, n_superpixels, **kw):

@@ -164,13 +164,13 @@ def _check_device(device) -> None:
 
     dev = str(device or "cpu")
     if dev.startswith("cuda") and not torch.cuda.is_available():
-        raise InputError(f"--device {dev}: no CUDA GPU is available here (use --device cpu)")
+        raise InputError(f"`device` {dev}: no CUDA GPU is available here (use `device` cpu)")
 
 
 def load_depth(image, depth=None, depth_model=None, device="cpu"):
     """The depth map (H, W in [0, 1]) from a map image or file, a depth model run on `image`, or None."""
     if depth is not None and depth_model is not None:
-        raise InputError("give either --depth MAP or --depth-model PATH, not both")
+        raise InputError("give either `depth` MAP or `depth_model` PATH, not both")
     from ..models import estimate_depth, normalize_depth
 
     if depth is not None:
@@ -181,7 +181,7 @@ def load_depth(image, depth=None, depth_model=None, device="cpu"):
         return normalize_depth(load_image(depth))
     if depth_model is not None:
         if image is None:
-            raise InputError("--depth-model needs an input image to estimate depth from")
+            raise InputError("`depth_model` needs an input image to estimate depth from")
         return estimate_depth(image, depth_model, device)
     return None
 
@@ -205,21 +205,21 @@ def guidance_plan(
     if kind not in ("sds", "image+sds"):
         raise InputError(f"unknown guidance {kind!r}: use one of {', '.join(KINDS)}")
     if not prompt or not str(prompt).strip():
-        raise InputError(f"--guidance {kind} needs a text prompt: add --prompt TEXT")
+        raise InputError(f"`guidance_kind` {kind} needs a text prompt: add `prompt` TEXT")
     if model is None:
         raise InputError(
-            f"--guidance {kind} needs a diffusion model: add --model PATH (a local folder or file)"
+            f"`guidance_kind` {kind} needs a diffusion model: add `model` PATH (a local folder or file)"
         )
-    for name, w in (("--image-weight", image_weight), ("--sds-weight", sds_weight)):
+    for name, w in (("image_weight", image_weight), ("sds_weight", sds_weight)):
         if not np.isfinite(w) or w < 0:
-            raise InputError(f"{name} must be a number >= 0, got {w!r}")
+            raise InputError(f"`{name}` must be a number >= 0, got {w!r}")
     _check_device(device)
     from ..models import load_diffusion
     from .sds import SDSConfig
 
     cfg = config or SDSConfig()
     if cfg.size is not None and (not isinstance(cfg.size, int) or cfg.size < 8):
-        raise InputError(f"--sds-size must be a whole number of pixels >= 8, got {cfg.size!r}")
+        raise InputError(f"`sds_size` must be a whole number of pixels >= 8, got {cfg.size!r}")
     models = load_diffusion(model, controlnet, device)
     d = load_depth(image, depth, depth_model, device)
     if d is not None and models.controlnet is None:
@@ -237,9 +237,11 @@ def guidance_options(image, options: dict, rng) -> dict:
     kind = opts.pop("guidance_kind", None) or "image"
     given = {o.dest: opts.pop(o.dest) for o in _SDS_ONLY if o.dest in opts}
     if kind == "image":
-        extra = [o.flag for o in _SDS_ONLY if given.get(o.dest) not in (None, False, "")]
+        extra = [f"`{o.dest}`" for o in _SDS_ONLY if given.get(o.dest) not in (None, False, "")]
         if extra:
-            raise InputError(f"{', '.join(extra)}: for --guidance sds or image+sds (add --guidance sds)")
+            raise InputError(
+                f"{', '.join(extra)}: for `guidance_kind` sds or image+sds (add `guidance_kind` sds)"
+            )
         return opts
     from .sds import SDSConfig
 

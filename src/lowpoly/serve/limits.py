@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
+from ..options import DEFAULT_SIZE
+
 
 def default_workers() -> int:
     """Two running jobs per pair of CPU cores (at least one)."""
@@ -15,7 +17,9 @@ def default_workers() -> int:
 class Limits:
     max_upload_bytes: int = 25 * 1024 * 1024  # a request body beyond this is refused while it streams in
     max_pixels: int = 40_000_000  # read from the file's header, before any pixel is decoded
-    work_size: int = 512  # photos are kept with the longer side at most this (the CLI's --size default)
+    work_size: int = (
+        DEFAULT_SIZE  # photos are kept with the longer side at most this (the CLI's --size default)
+    )
     workers: int = default_workers()  # jobs running at once (ranking, alps, other methods)
     queue: int = 8  # jobs waiting beyond the running ones; one more is refused with 503
     job_seconds: float = 300.0  # a running job past this is stopped (checked at every alps step)
