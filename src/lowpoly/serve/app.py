@@ -50,6 +50,7 @@ from starlette.formparsers import MultiPartException
 from starlette.requests import ClientDisconnect
 
 from ..errors import InputError
+from ..options import DEFAULT_FACES
 from ..thinning.ranking import CRITERIA
 from . import work
 from .jobs import FINISHED, Busy, JobQueue
@@ -102,40 +103,124 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
     """The web app with its own photo store and job queue (`limits` bounds them all). `hosts`: the Host
     header values accepted (`lowpoly serve` on a loopback address accepts only loopback names, so a web
     page elsewhere cannot reach it through DNS rebinding); None accepts any."""
-    limits = limits or Limits()
-    jobs = JobQueue(limits.workers, limits.queue, limits.job_seconds, limits.keep_seconds, limits.max_results)
-
-    warm = threading.Event()
-
-    def warm_up():
-        try:
-            work.warm_up()
-        finally:
-            warm.set()
+    s = _Server(limits or Limits())
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
-        warmer = threading.Thread(target=warm_up, daemon=True, name="lowpoly-warm-up")
-        if limits.warm_up:
+        warmer = threading.Thread(target=s.warm_up, daemon=True, name="lowpoly-warm-up")
+        if s.limits.warm_up:
             warmer.start()
         else:
-            warm.set()
+            s.warm.set()
         yield
-        await run_in_threadpool(jobs.close)
+        await run_in_threadpool(s.jobs.close)
         if warmer.is_alive():
             await run_in_threadpool(warmer.join, 60)
 
     app = FastAPI(title="lowpoly", docs_url=None, redoc_url=None, openapi_url=None, lifespan=lifespan)
-    app.add_middleware(_BodyLimit, max_bytes=limits.max_upload_bytes)
+    app.add_middleware(_BodyLimit, max_bytes=s.limits.max_upload_bytes)
     if hosts is not None:
         from starlette.middleware.trustedhost import TrustedHostMiddleware
 
         app.add_middleware(TrustedHostMiddleware, allowed_hosts=hosts)
-    photos = work.Photos(limits.max_photos, limits.keep_seconds)
-    heavy = threading.BoundedSemaphore(limits.decoders)  # decoding uploads, building zips
-    app.state.limits, app.state.jobs, app.state.photos = limits, jobs, photos
+    app.state.limits, app.state.jobs, app.state.photos = s.limits, s.jobs, s.photos
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
+    for add in (_error_routes, _page_routes, _photo_routes, _plan_routes, _job_routes, _palette_routes):
+        add(app, s)
+    return app
 
+
+class _Server:
+    """What the routes share: the limits, the job queue, the photo store, the semaphore of the heavy work
+    (decoding uploads, building zips) and whether the warm-up has finished; with the lookups that turn a
+    bad id into a 404."""
+
+    def __init__(self, limits: Limits):
+        self.limits = limits
+        self.jobs = JobQueue(
+            limits.workers, limits.queue, limits.job_seconds, limits.keep_seconds, limits.max_results
+        )
+        self.warm = threading.Event()
+        self.photos = work.Photos(limits.max_photos, limits.keep_seconds)
+        self.heavy = threading.BoundedSemaphore(limits.decoders)
+
+    def warm_up(self):
+        try:
+            work.warm_up()
+        finally:
+            self.warm.set()
+
+    def photo_of(self, photo_id: str) -> work.Photo:
+        photo = self.photos.get(photo_id) if _ID.match(photo_id) else None
+        if photo is None:
+            raise HTTPException(404, "no such photo (photos are dropped after a while): upload it again")
+        return photo
+
+    def job_of(self, job_id: str):
+        job = self.jobs.get(job_id) if _ID.match(job_id) else None
+        if job is None:
+            raise HTTPException(404, "no such job (results are dropped after a while): run it again")
+        return job
+
+    def with_heavy(self, fn, *args):
+        if not self.heavy.acquire(timeout=20):
+            raise Busy("the server is busy decoding other uploads; try again in a minute")
+        try:
+            return fn(*args)
+        finally:
+            self.heavy.release()
+
+    async def decoded(self, data: bytes):
+        """An uploaded image, decoded off the event loop within the limits."""
+        return await run_in_threadpool(
+            self.with_heavy, decode, data, self.limits.max_pixels, self.limits.work_size
+        )
+
+    def plan_job(self, job_id: str):
+        job = self.job_of(job_id)
+        if job.kind != "plan":
+            raise HTTPException(404, "this job is not a color plan: ask /api/photos/{id}/plan for one")
+        return _finished(job)
+
+    def mesh_for(self, job, params) -> object:
+        result = _finished(job)
+        if job.kind != "rank":
+            return result
+        photo = self.photo_of(job.meta["photo"])
+        faces = _number(params.get("faces", str(DEFAULT_FACES)), "faces", int, 2, self.limits.max_faces)
+        contrast = _number(params.get("contrast", "0"), "contrast", float, 0, 100)
+        palette = _palette_spec(params.get("palette"))
+        return work.thinning_mesh(result, photo, faces, contrast, palette, params.get("colors"))
+
+
+def _finished(job):
+    if job.state != "done":
+        raise HTTPException(409, f"the job is {job.state}" + (f": {job.error}" if job.error else ""))
+    return job.result
+
+
+async def _form_of(request: Request):
+    try:
+        return await request.form(max_files=2, max_fields=16, max_part_size=64 * 1024)
+    except ClientDisconnect:
+        raise HTTPException(400, "the upload was cancelled before it arrived") from None
+    except MultiPartException as e:
+        raise HTTPException(400, f"malformed form upload: {e.message}") from None
+    except (ValueError, KeyError, AssertionError):
+        raise HTTPException(400, "malformed form upload: send multipart/form-data") from None
+
+
+async def _file_bytes(form, key: str) -> tuple[bytes, str] | None:
+    f = form.get(key)
+    if f is None or isinstance(f, str):
+        return None
+    try:
+        return await f.read(), display_name(f.filename)
+    except ClientDisconnect:
+        raise HTTPException(400, "the upload was cancelled before it arrived") from None
+
+
+def _error_routes(app: FastAPI, s: _Server) -> None:
     @app.exception_handler(UploadError)
     async def _upload_error(request, e: UploadError):
         return _error(e.status, e.message)
@@ -159,65 +244,25 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
             detail = plain[e.status_code]
         return _error(e.status_code, detail)
 
-    def photo_of(photo_id: str) -> work.Photo:
-        photo = photos.get(photo_id) if _ID.match(photo_id) else None
-        if photo is None:
-            raise HTTPException(404, "no such photo (photos are dropped after a while): upload it again")
-        return photo
 
-    def job_of(job_id: str):
-        job = jobs.get(job_id) if _ID.match(job_id) else None
-        if job is None:
-            raise HTTPException(404, "no such job (results are dropped after a while): run it again")
-        return job
-
-    def finished(job):
-        if job.state != "done":
-            raise HTTPException(409, f"the job is {job.state}" + (f": {job.error}" if job.error else ""))
-        return job.result
-
-    def with_heavy(fn, *args):
-        if not heavy.acquire(timeout=20):
-            raise Busy("the server is busy decoding other uploads; try again in a minute")
-        try:
-            return fn(*args)
-        finally:
-            heavy.release()
-
-    async def form_of(request: Request):
-        try:
-            return await request.form(max_files=2, max_fields=16, max_part_size=64 * 1024)
-        except ClientDisconnect:
-            raise HTTPException(400, "the upload was cancelled before it arrived") from None
-        except MultiPartException as e:
-            raise HTTPException(400, f"malformed form upload: {e.message}") from None
-        except (ValueError, KeyError, AssertionError):
-            raise HTTPException(400, "malformed form upload: send multipart/form-data") from None
-
-    async def file_bytes(form, key: str) -> tuple[bytes, str] | None:
-        f = form.get(key)
-        if f is None or isinstance(f, str):
-            return None
-        try:
-            return await f.read(), display_name(f.filename)
-        except ClientDisconnect:
-            raise HTTPException(400, "the upload was cancelled before it arrived") from None
-
-    # -- the page -----------------------------------------------------------------------------------------
+def _page_routes(app: FastAPI, s: _Server) -> None:
     @app.get("/", include_in_schema=False)
     def page():
         return FileResponse(STATIC / "index.html", media_type="text/html")
 
     @app.get("/api/info")
     def info():
-        return {**_info(limits), "warm": warm.is_set()}
+        return {**_info(s.limits), "warm": s.warm.is_set()}
 
-    # -- photos -------------------------------------------------------------------------------------------
+
+def _photo_routes(app: FastAPI, s: _Server) -> None:
+    limits, jobs = s.limits, s.jobs
+
     @app.post("/api/photos")
     async def upload(request: Request):
-        form = await form_of(request)
+        form = await _form_of(request)
         example = form.get("example")
-        got = await file_bytes(form, "file")
+        got = await _file_bytes(form, "file")
         if got is None and isinstance(example, str) and example:
             from ..image import EXAMPLES, load_image
 
@@ -229,32 +274,31 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
             name = example
         elif got is not None:
             data, name = got
-            image = await run_in_threadpool(with_heavy, decode, data, limits.max_pixels, limits.work_size)
+            image = await s.decoded(data)
         else:
             raise HTTPException(400, "send a photo as the form field 'file' (or pick an example)")
-        photo = photos.add(name, image)
+        photo = s.photos.add(name, image)
         h, w = image.shape[:2]
         return {"photo": photo.id, "name": photo.name, "width": w, "height": h}
 
     @app.get("/api/photos/{photo_id}/image.png")
     def photo_png(photo_id: str):
-        return Response(_png(photo_of(photo_id).image), media_type="image/png")
+        return Response(_png(s.photo_of(photo_id).image), media_type="image/png")
 
     @app.post("/api/photos/{photo_id}/rank", status_code=202)
     async def rank(photo_id: str, request: Request):
-        photo = photo_of(photo_id)
-        form = await form_of(request)
+        photo = s.photo_of(photo_id)
+        form = await _form_of(request)
         n = _number(form.get("superpixels", "3000"), "superpixels", int, 4, 20000)
         criterion = str(form.get("criterion", "increment"))
         if criterion not in CRITERIA:
             raise HTTPException(
                 400, f"unknown criterion {criterion[:40]!r}: use one of {', '.join(CRITERIA)}"
             )
-        got = await file_bytes(form, "weights")
+        got = await _file_bytes(form, "weights")
         weights = None
         if got is not None:
-            img = await run_in_threadpool(with_heavy, decode, got[0], limits.max_pixels, limits.work_size)
-            weights = img.mean(axis=2)
+            weights = (await s.decoded(got[0])).mean(axis=2)
         job = jobs.submit(
             "rank", lambda job: work.rank_photo(photo, n, criterion, weights), meta={"photo": photo.id}
         )
@@ -262,7 +306,7 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
 
     @app.post("/api/photos/{photo_id}/stylize", status_code=202)
     async def stylize(photo_id: str, request: Request):
-        photo = photo_of(photo_id)
+        photo = s.photo_of(photo_id)
         try:
             body = await request.json()
         except ClientDisconnect:
@@ -281,42 +325,37 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
         )
         return _job_json(job, jobs)
 
+
+def _plan_routes(app: FastAPI, s: _Server) -> None:
     @app.post("/api/photos/{photo_id}/plan", status_code=202)
     async def plan(photo_id: str, request: Request):
-        photo = photo_of(photo_id)
-        form = await form_of(request)
+        photo = s.photo_of(photo_id)
+        form = await _form_of(request)
         palette = _palette_spec(form.get("palette"))
         if palette is None:
             raise InputError("the color plan maps the photo onto a palette: pick one first")
         detail = _number(form.get("detail", "0.5"), "detail", float, 0, 1)
-        faces = _number(form.get("faces", "512"), "faces", int, 2, limits.max_faces)
+        faces = _number(form.get("faces", str(DEFAULT_FACES)), "faces", int, 2, s.limits.max_faces)
         seed = _number(form.get("seed", "0"), "seed", int, 0, 2**31 - 1)
-        got = await file_bytes(form, "subject")
+        got = await _file_bytes(form, "subject")
         if got is not None:
-            img = await run_in_threadpool(with_heavy, decode, got[0], limits.max_pixels, limits.work_size)
-            photo.subject = img.mean(axis=2)
+            photo.subject = (await s.decoded(got[0])).mean(axis=2)
         elif form.get("clear") == "1":
             photo.subject = None
         subject = photo.subject
-        job = jobs.submit(
+        job = s.jobs.submit(
             "plan",
             lambda job: work.plan_photo(photo, palette, subject, detail, faces, seed),
             meta={"photo": photo.id, "subject": subject is not None},
         )
-        return _job_json(job, jobs)
-
-    def plan_job(job_id: str):
-        job = job_of(job_id)
-        if job.kind != "plan":
-            raise HTTPException(404, "this job is not a color plan: ask /api/photos/{id}/plan for one")
-        return finished(job)
+        return _job_json(job, s.jobs)
 
     @app.get("/api/jobs/{job_id}/plan.png")
     def plan_png(job_id: str):
-        job = job_of(job_id)
+        job = s.job_of(job_id)
         if job.kind == "plan":
-            return Response(_png(finished(job).rgb), media_type="image/png")
-        finished(job)
+            return Response(_png(_finished(job).rgb), media_type="image/png")
+        _finished(job)
         if "plan_png" not in job.meta:
             raise HTTPException(
                 404, "this job made no color plan (it needs a palette, and alps or colors plan)"
@@ -325,27 +364,30 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
 
     @app.get("/api/jobs/{job_id}/overlay.png")
     def overlay_png(job_id: str):
-        return Response(_png(work.plan_overlay(plan_job(job_id))), media_type="image/png")
+        return Response(_png(work.plan_overlay(s.plan_job(job_id))), media_type="image/png")
 
     @app.get("/api/jobs/{job_id}/subject.png")
     def subject_png(job_id: str):
-        mask = plan_job(job_id).subject.astype("float32")
+        mask = s.plan_job(job_id).subject.astype("float32")
         return Response(_png(mask[:, :, None].repeat(3, axis=2)), media_type="image/png")
 
-    # -- jobs ---------------------------------------------------------------------------------------------
+
+def _job_routes(app: FastAPI, s: _Server) -> None:
+    jobs = s.jobs
+
     @app.get("/api/jobs/{job_id}")
     def job_status(job_id: str):
-        return _job_json(job_of(job_id), jobs)
+        return _job_json(s.job_of(job_id), jobs)
 
     @app.post("/api/jobs/{job_id}/cancel")
     def cancel(job_id: str):
-        job = job_of(job_id)
+        job = s.job_of(job_id)
         jobs.cancel(job)
         return _job_json(job, jobs)
 
     @app.get("/api/jobs/{job_id}/events")
     async def events(job_id: str, request: Request):
-        job = job_of(job_id)
+        job = s.job_of(job_id)
 
         async def stream():
             seq, last = -1, None
@@ -369,20 +411,10 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
             stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"}
         )
 
-    def mesh_for(job, params) -> object:
-        result = finished(job)
-        if job.kind != "rank":
-            return result
-        photo = photo_of(job.meta["photo"])
-        faces = _number(params.get("faces", "512"), "faces", int, 2, limits.max_faces)
-        contrast = _number(params.get("contrast", "0"), "contrast", float, 0, 100)
-        palette = _palette_spec(params.get("palette"))
-        return work.thinning_mesh(result, photo, faces, contrast, palette, params.get("colors"))
-
     @app.get("/api/jobs/{job_id}/mesh")
     def mesh(job_id: str, request: Request):
         t = time.perf_counter()
-        m = mesh_for(job_of(job_id), request.query_params)
+        m = s.mesh_for(s.job_of(job_id), request.query_params)
         out = work.mesh_json(m)
         out["server_ms"] = round(1000 * (time.perf_counter() - t), 2)
         return Response(json.dumps(out, separators=(",", ":")), media_type="application/json")
@@ -391,15 +423,15 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
     def download(job_id: str, what: str, request: Request):
         from ..fabricate import KINDS
 
-        job = job_of(job_id)
-        m = mesh_for(job, request.query_params)
-        photo = photo_of(job.meta["photo"])
+        job = s.job_of(job_id)
+        m = s.mesh_for(job, request.query_params)
+        photo = s.photo_of(job.meta["photo"])
         stem = re.sub(r"[^A-Za-z0-9_-]+", "-", Path(photo.name).stem)[:40] or "lowpoly"
         if what in ("svg", "png", "json"):
-            data, ext = with_heavy(work.export_bytes, m, what), what
+            data, ext = s.with_heavy(work.export_bytes, m, what), what
         elif what in KINDS:
             width = _number(request.query_params.get("width_mm", "300"), "width_mm", float, 10, 10000)
-            data, ext = with_heavy(work.fabrication_zip, m, what, width, photo.image), "zip"
+            data, ext = s.with_heavy(work.fabrication_zip, m, what, width, photo.image), "zip"
             stem = f"{stem}-{what}"
         else:
             raise HTTPException(
@@ -412,13 +444,14 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
             headers={"Content-Disposition": f'attachment; filename="{name}"'},
         )
 
-    # -- palettes -----------------------------------------------------------------------------------------
+
+def _palette_routes(app: FastAPI, s: _Server) -> None:
     @app.post("/api/palette")
     async def palette_file(request: Request):
         from ..color.palette import read_palette_file
 
-        form = await form_of(request)
-        got = await file_bytes(form, "file")
+        form = await _form_of(request)
+        got = await _file_bytes(form, "file")
         if got is None:
             raise HTTPException(400, "send the palette file as the form field 'file'")
         data, name = got
@@ -427,7 +460,7 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
             raise HTTPException(
                 400, f"unknown palette file type {suffix or '(none)'!r}: use .hex, .gpl or .json"
             )
-        if len(data) > limits.max_palette_bytes:
+        if len(data) > s.limits.max_palette_bytes:
             raise HTTPException(413, "the palette file is too large for a palette")
         with tempfile.TemporaryDirectory(prefix="lowpoly-palette-") as tmp:
             path = Path(tmp) / f"palette{suffix}"  # our name; the user's only picks the reader
@@ -439,8 +472,6 @@ def create_app(limits: Limits | None = None, hosts: list[str] | None = None) -> 
         if len(pal) == 0:
             raise HTTPException(400, "the palette file holds no colors")
         return {"name": Path(name).stem, "hex": pal.hex}
-
-    return app
 
 
 def decode_example(image, work_size: int):
@@ -572,7 +603,7 @@ def _stylize_spec(body, limits: Limits) -> dict:
     if not isinstance(body, dict):
         raise InputError('the request must be a JSON object such as {"method": "alps", "faces": 512}')
     method = get_method(str(body.get("method", "delaunay")))
-    faces = _number(body.get("faces", 512), "faces", int, 2, limits.max_faces)
+    faces = _number(body.get("faces", DEFAULT_FACES), "faces", int, 2, limits.max_faces)
     palette = _palette_spec(body.get("palette"))
     colors = body.get("colors")
     if colors is not None and not isinstance(colors, str):
