@@ -508,7 +508,7 @@ def _add_compare(sub) -> None:
         type=_positive_int,
         default=DEFAULT_FACES,
         metavar="F",
-        help=f"exact triangle count (default {DEFAULT_FACES})",
+        help="exact triangle count (default %(default)s)",
     )
     p.add_argument(
         "--palette", default=None, metavar="P", help="palette as in `lowpoly stylize` (default: none)"
@@ -520,7 +520,7 @@ def _add_compare(sub) -> None:
         type=_positive_int,
         default=DEFAULT_SIZE,
         metavar="PX",
-        help=f"working size (default {DEFAULT_SIZE})",
+        help="working size (default %(default)s)",
     )
     p.add_argument(
         "--clip-model",
