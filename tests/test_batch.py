@@ -105,7 +105,7 @@ def test_inputs_from_folders_and_globs_never_the_output_folder(tmp_path):
         (["example:astronaut"], {"method": ["nosuch"]}, {}, "unknown method"),
         (["example:astronaut"], {"method": ["delaunay"], "steps": [5]}, {}, "`steps` is an option of `method` alps"),
         (["example:astronaut"], {}, {"formats": "svg,gif"}, "unknown output format 'gif'"),
-        (["example:astronaut"], {}, {"width_mm": 200}, "--fabricate"),
+        (["example:astronaut"], {}, {"width_mm": 200}, "`fabricate`"),
         (["example:astronaut", "example:astronaut"], {"seed": [1, 1]}, {}, None),
     ],
 )
