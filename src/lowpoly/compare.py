@@ -31,7 +31,7 @@ def check_methods(names) -> list[str]:
 
     names = [n.strip() for n in names if n.strip()]
     if not names:
-        raise InputError("--methods is empty: give a comma-separated list such as delaunay,lawonn")
+        raise InputError("`methods` is empty: give a comma-separated list such as delaunay,lawonn")
     missing = [n for n in names if n not in METHODS]
     if missing:
         raise InputError(
