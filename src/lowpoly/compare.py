@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .options import DEFAULT_FACES, DEFAULT_SIZE
 
 SHEET_FORMATS = (".png", ".jpg", ".jpeg", ".pdf", ".svg")
 
@@ -30,7 +31,7 @@ def check_methods(names) -> list[str]:
 
     names = [n.strip() for n in names if n.strip()]
     if not names:
-        raise InputError("--methods is empty: give a comma-separated list such as delaunay,lawonn")
+        raise InputError("`methods` is empty: give a comma-separated list such as delaunay,lawonn")
     missing = [n for n in names if n not in METHODS]
     if missing:
         raise InputError(
@@ -44,11 +45,11 @@ def check_methods(names) -> list[str]:
 def compare(
     image,
     methods,
-    faces: int = 512,
+    faces: int = DEFAULT_FACES,
     palette=None,
     colors: str | None = None,
     seed: int = 0,
-    size: int | None = 512,
+    size: int | None = DEFAULT_SIZE,
     scorer=None,
     prompt: str | None = None,
     progress: bool = False,
