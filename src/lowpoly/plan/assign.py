@@ -33,6 +33,7 @@ CONTRAST_WEIGHT = 0.5
 SUBJECT_CONTRAST = 0.22  # Oklab distance the subject keeps from the background it touches
 PART_CONTRAST = 0.12  # the most contrast asked between two neighbouring parts (more is the photo's business)
 ORDER_SLACK = 0.04  # lightness difference in the photo below which two regions have no order to keep
+SHARED_WEIGHT = 2.0  # cost of a subject region taking a background region's color (a hole in the figure)
 
 
 def matched(means: np.ndarray, area: np.ndarray, palette: np.ndarray, lightness_range=None) -> np.ndarray:
@@ -87,6 +88,7 @@ def energy_terms(means, area, border, is_bg, palette, lightness_range=None):
     pal_l = palette[:, 0]
     b = border / max(border.sum() / 2, 1e-12)
     pair = np.zeros((k, k, p, p))
+    main_bg = int(np.argmax(np.where(is_bg, area, -1.0))) if is_bg.any() else -1
     for i in range(k):
         for j in range(k):
             if i == j:
@@ -96,6 +98,10 @@ def energy_terms(means, area, border, is_bg, palette, lightness_range=None):
             if is_bg[i] == is_bg[j] and means[i, 0] + ORDER_SLACK < means[j, 0]:
                 w = ORDER_WEIGHT * np.sqrt(area[i] * area[j]) / max(area.sum(), 1e-12)
                 pair[i, j] += w * np.maximum(pal_l[:, None] - pal_l[None, :], 0.0)
+            if p >= 3 and main_bg in (i, j) and not is_bg[i if j == main_bg else j]:
+                # no subject part in the main background's color, touching it or not: it reads as a hole
+                w = 0.5 * SHARED_WEIGHT * area[i if j == main_bg else j] / max(area.sum(), 1e-12)
+                pair[i, j] += w * np.eye(p)
             if b[i, j] > 0:
                 want = min(float(np.linalg.norm(m[i] - m[j])), PART_CONTRAST)
                 if is_bg[i] != is_bg[j]:

@@ -1,8 +1,11 @@
-"""Regions of a color plan: a few color clusters for the subject and fewer for the background, cleaned into
+"""Regions of a color plan: the subject's parts and a few color clusters for the background, cleaned into
 bold connected regions (no speckles), with small high-contrast features (eyes, highlights) kept on purpose.
 
-Clustering is k-means in Oklab on an edge-preserving smoothed copy (mean-shift filtering), separately inside
-and outside the subject mask, so the background never borrows the subject's colors. Cleaning is a majority
+Both work on an edge-preserving smoothed Oklab copy (mean-shift filtering), separately inside and outside the
+subject mask, so the background never borrows the subject's colors. The subject is split into *parts* that
+follow its own edges (`parts.subject_parts`: superpixels merged across weak edges, so a shaded side stays
+with its lit side); the background is clustered by k-means, and clusters that are not clearly different
+scenery merge (one wall in light and shadow is one region). Cleaning is a majority
 (mode) filter at the scale of a face, then merging every connected piece under the minimum area into the
 neighbour it shares the longest border with — unless it is a *feature*: compact and clearly darker or
 lighter than everything around it.
@@ -23,6 +26,7 @@ import cv2
 import numpy as np
 
 from ..color.space import srgb_to_oklab
+from .parts import MOST_PARTS, STRONG_EDGE, subject_parts
 
 BACKGROUND_SPLIT = 0.15  # Oklab distance between two background clusters that keeps them apart
 FEATURE_CONTRAST = 0.12  # Oklab lightness step that makes a small piece a feature worth keeping
@@ -139,7 +143,11 @@ def segment(
         sel = fg == inside
         if not sel.any():
             continue
-        lab_k, centers = _kmeans(flat[sel], k, seed)
+        if inside:  # the subject's parts follow its own edges; the background is a few color clusters
+            lab_k = subject_parts(lab, subject, k, min_area, most=MOST_PARTS * k, strong=STRONG_EDGE)[subject]
+            centers = np.stack([flat[sel][lab_k == c].mean(axis=0) for c in range(int(lab_k.max()) + 1)])
+        else:
+            lab_k, centers = _kmeans(flat[sel], k, seed)
         if not inside:
             lab_k, centers = _calm(flat[sel], lab_k, centers)
         labels[sel] = lab_k + sum(len(c) for c, _ in parts)
