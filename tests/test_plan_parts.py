@@ -54,3 +54,23 @@ def test_any_mask_is_labelled_exactly(seed, k, size, cover):
     labels = subject_parts(srgb_to_oklab(img), mask, k=k, min_area=10)
     assert labels.shape == mask.shape
     assert (labels[~mask] == -1).all() and (labels[mask] >= 0).all()
+
+
+def test_no_subject_part_takes_the_main_background_color():
+    """A light part inside a dark figure on a light ground would take the ground's color: a hole."""
+    from lowpoly.plan import assign
+
+    pal = np.array([[0.2, 0.0, 0.0], [0.55, 0.0, 0.0], [0.92, 0.0, 0.0]])  # Oklab: dark, mid, light
+    means = np.array([[0.9, 0.0, 0.0], [0.3, 0.0, 0.0], [0.88, 0.0, 0.0]])  # ground, figure, inner part
+    area = np.array([0.7, 0.25, 0.05])
+    border = np.array([[0, 1.0, 0], [1.0, 0, 0.3], [0, 0.3, 0]])  # the inner part touches only the figure
+    is_bg = np.array([True, False, False])
+    got = assign.assign_colors(means, area, border, is_bg, pal)
+    assert got[2] != got[0] and got[1] != got[0]
+    # the rule is what keeps it: without it the inner part takes the ground's light color
+    old = assign.SHARED_WEIGHT
+    try:
+        assign.SHARED_WEIGHT = 0.0
+        assert assign.assign_colors(means, area, border, is_bg, pal)[2] == got[0]
+    finally:
+        assign.SHARED_WEIGHT = old
