@@ -32,6 +32,7 @@ import numpy as np
 from .._check import check_seed
 from ..color.palette import Palette
 from ..errors import InputError
+from ..options import DEFAULT_FACES
 
 PLAN_SIZE = 256  # the plan is made at this working size (longer side) and scaled to the image
 DETAIL = 0.5
@@ -179,7 +180,7 @@ def color_plan(
     subject=None,
     detail: float = DETAIL,
     seed: int = 0,
-    faces: int = 512,
+    faces: int = DEFAULT_FACES,
 ) -> Plan:
     """The color plan of an (H, W, 3) sRGB image over `palette`.
 
