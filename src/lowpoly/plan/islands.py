@@ -1,7 +1,8 @@
-"""One-face islands: a face whose palette color none of its neighbours shares reads as confetti.
+"""Islands: a piece of one or a few faces whose palette color none of its neighbours shares reads as confetti
+(a stray shard).
 
-`merge_islands` gives such a face the color its neighbours share most (by shared edge length), unless the
-face carries a feature of the plan (an eye, a highlight), which is kept on purpose.
+`merge_islands` gives such a piece the color it shares the longest border with, unless it carries a feature
+of the plan (an eye, a highlight), which is kept on purpose.
 
 Examples
 --------
@@ -18,10 +19,28 @@ from __future__ import annotations
 
 import numpy as np
 
+ISLAND_FACES = 3  # a same-colored piece of at most this many faces is an island (a stray shard)
 
-def merge_islands(mesh, index: np.ndarray, keep: np.ndarray | None = None, passes: int = 3) -> np.ndarray:
-    """(F,) palette indices with one-face islands merged into their neighbours; `keep` (F,) bool marks
-    faces never to change."""
+
+def _pieces(ef: np.ndarray, index: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) piece label of each face (connected faces of one color) and (P,) faces per piece."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    a, b = ef[:, 0], ef[:, 1]
+    same = (b >= 0) & (index[a] == index[np.maximum(b, 0)])
+    g = coo_matrix((np.ones(int(same.sum())), (a[same], b[same])), shape=(n, n))
+    label = connected_components(g, directed=False)[1]
+    return label, np.bincount(label)
+
+
+def merge_islands(
+    mesh, index: np.ndarray, keep: np.ndarray | None = None, passes: int = 3, most: int | None = None
+) -> np.ndarray:
+    """(F,) palette indices with islands — pieces of one color of at most `most` faces (`ISLAND_FACES`)
+    — merged into the color they share the longest border with; `keep` (F,) bool marks faces never to
+    change (a piece with such a face is kept whole)."""
+    most = ISLAND_FACES if most is None else most
     index = np.asarray(index).copy()
     ef = mesh.edge_faces
     inner = ef[:, 1] >= 0
@@ -30,18 +49,27 @@ def merge_islands(mesh, index: np.ndarray, keep: np.ndarray | None = None, passe
     length = np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)
     n_colors = int(index.max()) + 1
     for _ in range(passes):
-        same = np.zeros(mesh.n_faces, np.int64)
-        np.add.at(same, a, index[a] == index[b])
-        np.add.at(same, b, index[a] == index[b])
-        island = same == 0
+        piece, size = _pieces(ef, index, mesh.n_faces)
+        cross = piece[a] != piece[b]
+        bigger = np.zeros(len(size), np.int64)  # the largest piece each piece borders
+        np.maximum.at(bigger, piece[a][cross], size[piece[b]][cross])
+        np.maximum.at(bigger, piece[b][cross], size[piece[a]][cross])
+        island = (size[piece] <= most) & (size[piece] < bigger[piece])
         if keep is not None:
-            island &= ~keep
+            kept = np.zeros(len(size), bool)
+            kept[piece[keep]] = True
+            island &= ~kept[piece]
         if not island.any():
             break
-        votes = np.zeros((mesh.n_faces, n_colors))
-        np.add.at(votes, (a, index[b]), length)
-        np.add.at(votes, (b, index[a]), length)
+        # votes per piece: border length with each other color (edges inside a piece do not vote)
+        votes = np.zeros((len(size), n_colors))
+        np.add.at(votes, (piece[a][cross], index[b][cross]), length[cross])
+        np.add.at(votes, (piece[b][cross], index[a][cross]), length[cross])
+        has = votes.sum(axis=1) > 0
         new = index.copy()
-        new[island] = votes[island].argmax(axis=1)
+        change = island & has[piece]
+        new[change] = votes[piece[change]].argmax(axis=1)
+        if np.array_equal(new, index):
+            break
         index = new
     return index

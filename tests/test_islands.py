@@ -1,0 +1,55 @@
+"""Islands of the plan's colors (lowpoly.plan.islands): small same-colored pieces merged, features kept."""
+
+import numpy as np
+
+from lowpoly.mesh import Mesh
+from lowpoly.plan.islands import _pieces, merge_islands
+from lowpoly.triangulate import delaunay
+
+
+def grid_mesh(n=6):
+    xs = np.linspace(0, 60, n + 1)
+    pts = np.array([[x, y] for y in xs for x in xs], float)
+    return Mesh(pts, delaunay(pts), 60, 60)
+
+
+def piece_of(mesh, faces: int, seed=0):
+    """`faces` edge-connected faces grown from the mesh's most central face."""
+    c = mesh.vertices[mesh.faces].mean(axis=1)
+    start = int(np.argmin(np.linalg.norm(c - [30, 30], axis=1)))
+    ef = mesh.edge_faces
+    got = [start]
+    while len(got) < faces:
+        for a, b in ef[ef[:, 1] >= 0]:
+            if (a in got) != (b in got):
+                got.append(int(b if a in got else a))
+                break
+    return np.array(got)
+
+
+def test_a_small_piece_takes_its_surround_color_and_a_kept_one_stays():
+    m = grid_mesh()
+    idx = np.zeros(m.n_faces, np.int64)
+    shard = piece_of(m, 2)
+    idx[shard] = 1
+    assert (merge_islands(m, idx) == 0).all()
+    assert (merge_islands(m, idx, most=1)[shard] == 1).all()  # the old rule: only one-face islands
+    keep = np.zeros(m.n_faces, bool)
+    keep[shard[0]] = True  # a feature on one of its faces keeps the whole piece
+    assert np.array_equal(merge_islands(m, idx, keep=keep), idx)
+
+
+def test_a_large_piece_stays_and_every_piece_left_is_large_or_kept():
+    m = grid_mesh()
+    rng = np.random.default_rng(3)
+    idx = rng.integers(0, 3, m.n_faces)
+    big = piece_of(m, 8)
+    idx[big] = 3
+    out = merge_islands(m, idx, passes=10)
+    assert (out[big] == 3).all()
+    assert set(np.unique(out)) <= set(np.unique(idx))  # colors only from the input
+    piece, size = _pieces(m.edge_faces, out, m.n_faces)
+    ef = m.edge_faces[m.edge_faces[:, 1] >= 0]
+    for p in np.flatnonzero(size <= 3):  # no island is left: a small piece borders no larger one
+        around = [size[piece[b if piece[a] == p else a]] for a, b in ef if (piece[a] == p) != (piece[b] == p)]
+        assert max(around, default=0) <= size[p]
