@@ -44,13 +44,35 @@ class Guidance(Protocol):
     def __call__(self, image: torch.Tensor) -> torch.Tensor: ...
 
 
+class Oklab(torch.autograd.Function):
+    """`srgb_to_oklab` as an autograd function, with its derivatives taken in the forward pass from the
+    powers it computes anyway (d u^2.4 = 2.4·u^2.4/u, d s^(1/3) = 1/(3·s^(2/3))): the backward is two 3×3
+    products and no further powers, where autograd would take a power per element for each of the two."""
+
+    @staticmethod
+    def forward(ctx, rgb):
+        m1, m2 = _M1.to(rgb), _M2.to(rgb)
+        c = rgb.clamp(0.0, 1.0)
+        low = c <= 0.04045
+        u = ((c + 0.055) / 1.055).clamp_min(1e-8)
+        high = u**2.4
+        lin = torch.where(low, c / 12.92, high)
+        dlin = torch.where(low, 1.0 / 12.92, 2.4 * high / (1.055 * u)) * ((rgb >= 0) & (rgb <= 1))
+        s = lin @ m1.T
+        cube = s.clamp_min(1e-9) ** (1.0 / 3.0)
+        dcube = torch.where(s >= 1e-9, 1.0 / (3.0 * cube * cube), 0.0)
+        ctx.save_for_backward(dlin, dcube, m1, m2)
+        return cube @ m2.T
+
+    @staticmethod
+    def backward(ctx, grad):
+        dlin, dcube, m1, m2 = ctx.saved_tensors
+        return ((grad @ m2) * dcube) @ m1 * dlin
+
+
 def srgb_to_oklab(rgb: torch.Tensor) -> torch.Tensor:
     """Differentiable sRGB → Oklab on (..., 3) tensors (Ottosson 2020)."""
-    c = rgb.clamp(0.0, 1.0)
-    lin = torch.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055).clamp_min(1e-8) ** 2.4)
-    lms = lin @ _M1.to(rgb).T
-    lms = lms.clamp_min(1e-9) ** (1.0 / 3.0)
-    return lms @ _M2.to(rgb).T
+    return Oklab.apply(rgb)
 
 
 def _pool(img: torch.Tensor, k: int) -> torch.Tensor:

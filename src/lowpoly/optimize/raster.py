@@ -27,6 +27,8 @@ import numpy as np
 import torch
 from numba import njit
 
+from .fused import Blend
+
 
 def _edge_lines(tri: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Unit inward normals (F×3×2) and offsets (F×3) of each face's edges: d(p) = n·p − o > 0 inside.
@@ -140,24 +142,30 @@ def rasterize(
     tri = vertices.index_select(0, faces.reshape(-1)).reshape(-1, 3, 2)
     n, o = _edge_lines(tri)
     coef = torch.cat([n.reshape(-1, 6), o], dim=1)  # per face: n0x n0y n1x n1y n2x n2y o0 o1 o2
-    if dev.type == "cpu":
-        inf, inp, bf, bp, bx, by = _classified(tri.detach(), coef.detach(), width, height)
-    else:
-        fid, px, py = _pairs(tri.detach(), width, height)
-        cx = px.to(dt) + 0.5
-        cy = py.to(dt) + 0.5
-        pix = py * width + px
-        with torch.no_grad():
-            c = coef.detach()[fid]
-            d = torch.minimum(
-                torch.minimum(c[:, 0] * cx + c[:, 1] * cy - c[:, 6], c[:, 2] * cx + c[:, 3] * cy - c[:, 7]),
-                c[:, 4] * cx + c[:, 5] * cy - c[:, 8],
-            )
-        inner = d >= 0.5
-        band = (d > -0.5) & ~inner
-        inf, inp = fid[inner], pix[inner]
-        bf, bp = fid[band], pix[band]
-        bx, by = cx[band], cy[band]
+    if dev.type == "cpu":  # one compiled pass each way (lowpoly.optimize.fused) over the pairs
+        pairs = _classified(tri.detach(), coef.detach(), width, height)
+        return Blend.apply(coef, colors, pairs, width * height, background).reshape(height, width, -1)
+    fid, px, py = _pairs(tri.detach(), width, height)
+    cx = px.to(dt) + 0.5
+    cy = py.to(dt) + 0.5
+    pix = py * width + px
+    with torch.no_grad():
+        c = coef.detach()[fid]
+        d = torch.minimum(
+            torch.minimum(c[:, 0] * cx + c[:, 1] * cy - c[:, 6], c[:, 2] * cx + c[:, 3] * cy - c[:, 7]),
+            c[:, 4] * cx + c[:, 5] * cy - c[:, 8],
+        )
+    inner = d >= 0.5
+    band = (d > -0.5) & ~inner
+    pairs = fid[inner], pix[inner], fid[band], pix[band], cx[band], cy[band]
+    return _blend(coef, colors, pairs, width * height, background).reshape(height, width, -1)
+
+
+def _blend(coef, colors, pairs, npx: int, background: float) -> torch.Tensor:
+    """(npx, C) pixels of the inner and band pairs (`_classified`) in torch ops, differentiable through
+    autograd (what `lowpoly.optimize.fused.Blend` computes on the CPU in one pass)."""
+    inf, inp, bf, bp, bx, by = pairs
+    dev = colors.device
     # band pairs: distances recomputed with autograd so positions get gradients; index_select rather than
     # fancy indexing, since its backward is a fast index_add instead of an accumulating index_put
     cb = coef.index_select(0, bf)
@@ -166,7 +174,6 @@ def rasterize(
         cb[:, 4] * bx + cb[:, 5] * by - cb[:, 8],
     )
     cov = (0.5 + db).clamp(0.0, 1.0).to(colors.dtype)
-    npx = width * height
     C = colors.shape[1]
     total = torch.zeros(npx, device=dev, dtype=colors.dtype)
     total = total.index_add(0, inp, torch.ones(len(inp), device=dev, dtype=colors.dtype))
@@ -175,7 +182,6 @@ def rasterize(
     acc = acc.index_add(0, inp, colors.index_select(0, inf))
     acc = acc.index_add(0, bp, cov[:, None] * colors.index_select(0, bf))
     covered = total > 1e-6
-    out = torch.where(
+    return torch.where(
         covered[:, None], acc / total.clamp_min(1e-6)[:, None], torch.full_like(acc, float(background))
     )
-    return out.reshape(height, width, C)

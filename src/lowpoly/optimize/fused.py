@@ -1,0 +1,134 @@
+"""The rasterizer's blend of its (face, pixel) pairs as one compiled pass each way (numba), forward and a
+hand-written backward, for CPU tensors.
+
+Autograd through the torch formulation (`lowpoly.optimize.raster._blend`, kept for CUDA) spent most of an
+optimizer step in small element-wise ops and their backward: index_add/index_select pairs, the
+normalisation, the clamps. `Blend` computes the same thing (the tests compare both, values and gradients,
+and check the gradients against finite differences); its gradient sums are accumulated in double.
+
+Examples
+--------
+>>> import torch
+>>> from lowpoly.optimize.raster import _classified, _edge_lines
+>>> v = torch.tensor([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]], requires_grad=True)
+>>> tri = v[torch.tensor([[0, 1, 2], [0, 2, 3]])]
+>>> n, o = _edge_lines(tri)
+>>> coef = torch.cat([n.reshape(-1, 6), o], dim=1)
+>>> colors = torch.tensor([[1.0], [0.0]])
+>>> img = Blend.apply(coef, colors, _classified(tri.detach(), coef.detach(), 4, 4), 16, 0.0)
+>>> img.sum().backward()
+>>> round(float(img.detach().sum()), 4), tuple(v.grad.shape)
+(8.0, (4, 2))
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from numba import njit
+
+
+@njit(cache=True)
+def _blend_forward(coef, colors, inner_f, inner_p, band_f, band_p, band_x, band_y, npx, background):
+    # coverage clamp(0.5 + d, 0, 1) of each band pair (d: the smallest of the three edge distances, `edge`
+    # the edge that gives it), then each pixel's coverage-weighted mean of its faces' colors
+    nb = len(band_f)
+    C = colors.shape[1]
+    cov = np.empty(nb, colors.dtype)
+    edge = np.empty(nb, np.int8)
+    total = np.zeros(npx, colors.dtype)
+    acc = np.zeros((npx, C), colors.dtype)
+    for i in range(len(inner_f)):
+        f = inner_f[i]
+        p = inner_p[i]
+        total[p] += 1
+        for c in range(C):
+            acc[p, c] += colors[f, c]
+    for i in range(nb):
+        f = band_f[i]
+        p = band_p[i]
+        x = band_x[i]
+        y = band_y[i]
+        k = 0
+        d = coef[f, 0] * x + coef[f, 1] * y - coef[f, 6]
+        d1 = coef[f, 2] * x + coef[f, 3] * y - coef[f, 7]
+        if d1 < d:
+            d = d1
+            k = 1
+        d2 = coef[f, 4] * x + coef[f, 5] * y - coef[f, 8]
+        if d2 < d:
+            d = d2
+            k = 2
+        w = 0.5 + d
+        cov[i] = min(max(w, 0.0), 1.0)
+        edge[i] = k if 0.0 <= w <= 1.0 else -1
+        w = cov[i]
+        total[p] += w
+        for c in range(C):
+            acc[p, c] += w * colors[f, c]
+    out = np.empty((npx, C), colors.dtype)
+    for p in range(npx):
+        if total[p] > 1e-6:
+            for c in range(C):
+                out[p, c] = acc[p, c] / total[p]
+        else:
+            for c in range(C):
+                out[p, c] = background
+    return out, cov, edge, total
+
+
+@njit(cache=True)
+def _blend_backward(grad, out, total, colors, cov, edge, inner_f, inner_p, band_f, band_p, band_x, band_y, F):
+    # out = acc / total: d out / d acc = 1 / total, d out / d total = -out / total (covered pixels only)
+    C = colors.shape[1]
+    g = np.zeros_like(grad)
+    for p in range(len(total)):
+        if total[p] > 1e-6:
+            for c in range(C):
+                g[p, c] = grad[p, c] / total[p]
+    gcol = np.zeros((F, C), colors.dtype)
+    gcoef = np.zeros((F, 9), np.float64)  # sums of many terms that cancel: accumulated in double
+    for i in range(len(inner_f)):
+        f = inner_f[i]
+        p = inner_p[i]
+        for c in range(C):
+            gcol[f, c] += g[p, c]
+    for i in range(len(band_f)):
+        f = band_f[i]
+        p = band_p[i]
+        w = cov[i]
+        gw = 0.0
+        for c in range(C):
+            gcol[f, c] += w * g[p, c]
+            gw += np.float64(g[p, c]) * (colors[f, c] - out[p, c])
+        if edge[i] >= 0:  # the clamp passes the gradient on [0, 1]; d's gradient goes to its edge
+            k = edge[i]
+            gcoef[f, 2 * k] += gw * band_x[i]
+            gcoef[f, 2 * k + 1] += gw * band_y[i]
+            gcoef[f, 6 + k] -= gw
+    return gcol, gcoef
+
+
+class Blend(torch.autograd.Function):
+    """(H·W, C) pixels of the pairs of `lowpoly.optimize.raster` on the CPU, differentiable in the edge
+    coefficients `coef` (F×9: n0x n0y n1x n1y n2x n2y o0 o1 o2) and the face colors (F×C)."""
+
+    @staticmethod
+    def forward(ctx, coef, colors, pairs, npx, background):
+        inf, inp, bf, bp, bx, by = (a.numpy() for a in pairs)
+        col = np.ascontiguousarray(colors.detach().numpy())
+        c = np.ascontiguousarray(coef.detach().numpy()).astype(col.dtype, copy=False)
+        out, cov, edge, total = _blend_forward(
+            c, col, inf, inp, bf, bp, bx.astype(col.dtype, copy=False), by.astype(col.dtype, copy=False),
+            int(npx), col.dtype.type(background),
+        )  # fmt: skip
+        ctx.saved = (out, cov, edge, total, col, inf, inp, bf, bp, bx, by, coef.dtype)
+        return torch.from_numpy(out)
+
+    @staticmethod
+    def backward(ctx, grad):
+        out, cov, edge, total, col, inf, inp, bf, bp, bx, by, cdt = ctx.saved
+        g = np.ascontiguousarray(grad.detach().numpy()).astype(col.dtype, copy=False)
+        bx, by = bx.astype(col.dtype, copy=False), by.astype(col.dtype, copy=False)
+        gcol, gcoef = _blend_backward(g, out, total, col, cov, edge, inf, inp, bf, bp, bx, by, len(col))
+        return torch.from_numpy(gcoef).to(cdt), torch.from_numpy(gcol), None, None, None
