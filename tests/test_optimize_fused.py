@@ -112,3 +112,22 @@ def test_guidance_gradient_matches_finite_differences():
         q[i, j, c] -= eps
         fd = (float(g(p)) - float(g(q))) / (2 * eps)
         assert abs(fd - float(img.grad[i, j, c])) < 1e-6 * max(1.0, abs(fd))
+
+
+@pytest.mark.parametrize("size", [(32, 32), (27, 40), (9, 5), (3, 3)])
+def test_compiled_guidance_loss_equals_the_torch_formulation(size):
+    # odd sizes: the pyramid's last blocks are partial (avg_pool2d with ceil_mode, no padding counted)
+    h, w = size
+    gen = torch.Generator().manual_seed(h * w)
+    g = ImageGuidance(torch.rand(h, w, 3, generator=gen, dtype=torch.float64))
+    img = torch.rand(h, w, 3, generator=gen, dtype=torch.float64, requires_grad=True)
+    assert g._fused  # the edge term's level (2 x 2 blocks) has at least 2 x 2 values
+    a = g(img)
+    a.backward()
+    ga = img.grad.clone()
+    img.grad = None
+    g._fused = False
+    b = g(img)
+    b.backward()
+    assert abs(float(a) - float(b)) <= 1e-12 * abs(float(b))
+    assert torch.allclose(ga, img.grad, rtol=1e-10, atol=1e-14)

@@ -1,10 +1,12 @@
-"""The rasterizer's blend of its (face, pixel) pairs as one compiled pass each way (numba), forward and a
-hand-written backward, for CPU tensors.
+"""Compiled CPU kernels (numba) with hand-written gradients for the hot spots of an optimizer step: the
+rasterizer's blend of its (face, pixel) pairs (`Blend`) and the image guidance's pyramid loss
+(`PyramidLoss`).
 
 Autograd through the torch formulation (`lowpoly.optimize.raster._blend`, kept for CUDA) spent most of an
 optimizer step in small element-wise ops and their backward: index_add/index_select pairs, the
-normalisation, the clamps. `Blend` computes the same thing (the tests compare both, values and gradients,
-and check the gradients against finite differences); its gradient sums are accumulated in double.
+normalisation, the clamps; and the pyramid's pooling and squared errors were a dozen more ops each way.
+Each kernel computes the same thing as its torch formulation, which stays for CUDA (the tests compare both,
+values and gradients, and check the gradients against finite differences); sums are accumulated in double.
 
 Examples
 --------
@@ -132,3 +134,117 @@ class Blend(torch.autograd.Function):
         bx, by = bx.astype(col.dtype, copy=False), by.astype(col.dtype, copy=False)
         gcol, gcoef = _blend_backward(g, out, total, col, cov, edge, inf, inp, bf, bp, bx, by, len(col))
         return torch.from_numpy(gcoef).to(cdt), torch.from_numpy(gcol), None, None, None
+
+
+@njit(cache=True)
+def _block_means(lab, k, channels):
+    # k×k area averages of the first `channels` channels of an (H, W, C) image (partial blocks at the far
+    # edges average what they hold: avg_pool2d with ceil_mode and count_include_pad=False)
+    H, W = lab.shape[0], lab.shape[1]
+    h, w = (H + k - 1) // k, (W + k - 1) // k
+    out = np.zeros((h, w, channels), np.float64)
+    for i in range(h):
+        y1 = min(H, (i + 1) * k)
+        for y in range(i * k, y1):
+            for j in range(w):
+                x1 = min(W, (j + 1) * k)
+                for x in range(j * k, x1):
+                    for c in range(channels):
+                        out[i, j, c] += lab[y, x, c]
+        for j in range(w):
+            n = (y1 - i * k) * (min(W, (j + 1) * k) - j * k)
+            for c in range(channels):
+                out[i, j, c] /= n
+    return out
+
+
+@njit(cache=True)
+def _spread(grad, g, k):
+    # adds the gradient `g` of the k×k block means to the pixels of (H, W, C) `grad`
+    H, W = grad.shape[0], grad.shape[1]
+    for i in range(g.shape[0]):
+        y1 = min(H, (i + 1) * k)
+        for j in range(g.shape[1]):
+            x1 = min(W, (j + 1) * k)
+            n = (y1 - i * k) * (x1 - j * k)
+            for c in range(g.shape[2]):
+                g[i, j, c] /= n
+        for y in range(i * k, y1):
+            for j in range(g.shape[1]):
+                for x in range(j * k, min(W, (j + 1) * k)):
+                    for c in range(g.shape[2]):
+                        grad[y, x, c] += g[i, j, c]
+
+
+@njit(cache=True)
+def _level_loss(lab, target, k, weight, grad):
+    # weight · mean((blockmean_k(lab) − target)²), its gradient added to `grad`
+    if k == 1:  # the image itself: one pass
+        scale = weight / lab.size
+        loss = 0.0
+        for y in range(lab.shape[0]):
+            for x in range(lab.shape[1]):
+                for c in range(lab.shape[2]):
+                    r = np.float64(lab[y, x, c]) - target[y, x, c]
+                    loss += r * r
+                    grad[y, x, c] += 2.0 * r * scale
+        return loss * scale
+    p = _block_means(lab, k, target.shape[2])
+    scale = weight / p.size
+    loss = 0.0
+    for i in range(p.shape[0]):
+        for j in range(p.shape[1]):
+            for c in range(p.shape[2]):
+                r = p[i, j, c] - target[i, j, c]
+                loss += r * r
+                p[i, j, c] = 2.0 * r * scale
+    _spread(grad, p, k)
+    return loss * scale
+
+
+@njit(cache=True)
+def _edge_loss(lab, tx, ty, k, weight, grad):
+    # weight · (mean((∂x q − tx)²) + mean((∂y q − ty)²)), q the k×k block means of the lightness
+    q = _block_means(lab, k, 1)
+    h, w = q.shape[0], q.shape[1]
+    g = np.zeros((h, w, 1), np.float64)
+    sx, sy = weight / (h * (w - 1)), weight / ((h - 1) * w)
+    loss = 0.0
+    for i in range(h):
+        for j in range(w - 1):
+            r = q[i, j + 1, 0] - q[i, j, 0] - tx[i, j]
+            loss += sx * r * r
+            g[i, j + 1, 0] += 2.0 * sx * r
+            g[i, j, 0] -= 2.0 * sx * r
+    for i in range(h - 1):
+        for j in range(w):
+            r = q[i + 1, j, 0] - q[i, j, 0] - ty[i, j]
+            loss += sy * r * r
+            g[i + 1, j, 0] += 2.0 * sy * r
+            g[i, j, 0] -= 2.0 * sy * r
+    _spread(grad, g, k)
+    return loss
+
+
+class PyramidLoss(torch.autograd.Function):
+    """The loss of `lowpoly.optimize.guidance.ImageGuidance` of an (H, W, 3) Oklab CPU tensor: the mean over
+    the pyramid levels of the squared error of the k×k block means against the target's, plus the weighted
+    lightness-gradient term; the gradient is taken in the same compiled pass (the loss is a scalar)."""
+
+    @staticmethod
+    def forward(ctx, lab, levels, edges, edge_weight):
+        """`levels`: ((k, (h, w, 3) target block means), ...); `edges`: (k, tx (h, w−1), ty (h−1, w)) or None."""
+        x = np.ascontiguousarray(lab.detach().numpy())
+        grad = np.zeros_like(x)
+        loss = 0.0
+        for k, t in levels:
+            loss += _level_loss(x, t, k, 1.0 / len(levels), grad)
+        if edges is not None and edge_weight > 0:
+            k, tx, ty = edges
+            loss += _edge_loss(x, tx, ty, k, float(edge_weight), grad)
+        ctx.grad = torch.from_numpy(grad)
+        return torch.tensor(loss, dtype=lab.dtype)
+
+    @staticmethod
+    def backward(ctx, g):
+        return g * ctx.grad, None, None, None

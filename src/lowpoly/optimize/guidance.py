@@ -22,6 +22,8 @@ from typing import Protocol
 import torch
 import torch.nn.functional as F
 
+from .fused import PyramidLoss
+
 _M1 = torch.tensor(
     [
         [0.4122214708, 0.5363325363, 0.0514459929],
@@ -112,8 +114,19 @@ class ImageGuidance:
         lab = srgb_to_oklab(target.float()).permute(2, 0, 1)
         self.target = [_pool(lab, s) for s in self.scales]
         self.target_edges = _grads(_pool(lab[:1], self.edge_scale))
+        # the same targets (H, W, C)-major for the compiled loss (lowpoly.optimize.fused), used on the CPU
+        # when every level the edge term differentiates is at least 2 × 2 (a smaller one has no mean)
+        q = self.target_edges[0]
+        self._fused = target.device.type == "cpu" and min(q.shape[1], q.shape[2] + 1) >= 2
+        self._levels = [
+            (s, t.permute(1, 2, 0).double().contiguous().numpy())
+            for s, t in zip(self.scales, self.target, strict=True)
+        ]
+        self._edges = (self.edge_scale, *(t[0].double().contiguous().numpy() for t in self.target_edges))
 
     def __call__(self, image: torch.Tensor) -> torch.Tensor:
+        if self._fused and image.device.type == "cpu":
+            return PyramidLoss.apply(srgb_to_oklab(image), self._levels, self._edges, self.edge_weight)
         lab = srgb_to_oklab(image).permute(2, 0, 1)
         loss = sum(((_pool(lab, s) - t) ** 2).mean() for s, t in zip(self.scales, self.target, strict=True))
         loss = loss / len(self.scales)
