@@ -131,3 +131,20 @@ def test_compiled_guidance_loss_equals_the_torch_formulation(size):
     b.backward()
     assert abs(float(a) - float(b)) <= 1e-12 * abs(float(b))
     assert torch.allclose(ga, img.grad, rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_compiled_oklab_equals_the_torch_formulation(dtype):
+    from lowpoly.optimize.fused import oklab
+    from lowpoly.optimize.guidance import _oklab_torch
+
+    gen = torch.Generator().manual_seed(3)
+    rgb = torch.rand(400, 3, generator=gen, dtype=dtype) * 1.4 - 0.2  # out of gamut too
+    rgb[100:200] = rgb[100]  # runs of equal pixels (the compiled kernel copies those)
+    rgb[200:220] = 0.0  # black: the cube root's clamp
+    rgb[220, :] = torch.tensor([0.04045, 1.0, 0.5])
+    m1, m2 = _M1.to(dtype), _M2.to(dtype)
+    got = oklab(rgb.numpy(), m1.numpy(), m2.numpy())
+    tol = 1e-12 if dtype == torch.float64 else 1e-5
+    for a, b in zip(got, _oklab_torch(rgb, m1, m2), strict=True):
+        assert np.allclose(a, b.numpy(), rtol=tol, atol=tol)

@@ -248,3 +248,53 @@ class PyramidLoss(torch.autograd.Function):
     @staticmethod
     def backward(ctx, g):
         return g * ctx.grad, None, None, None
+
+
+@njit(cache=True, fastmath=True)
+def _oklab_kernel(rgb, m1, m2, k):
+    # sRGB → Oklab of (N, 3) pixels with the two derivatives the backward needs; `k` holds the constants in
+    # rgb's dtype so the arithmetic stays in it: 0, 1, 0.04045, 1/12.92, 0.055, 1/1.055, 2.4, 1/3, 1e-9.
+    # A pixel equal to the one before it (most of a flat-shaded render) copies its results.
+    n = rgb.shape[0]
+    lab = np.empty_like(rgb)
+    dlin = np.empty_like(rgb)
+    dcube = np.empty_like(rgb)
+    lin = np.empty(3, rgb.dtype)
+    cube = np.empty(3, rgb.dtype)
+    for i in range(n):
+        if i > 0 and rgb[i, 0] == rgb[i - 1, 0] and rgb[i, 1] == rgb[i - 1, 1] and rgb[i, 2] == rgb[i - 1, 2]:
+            for c in range(3):
+                lab[i, c] = lab[i - 1, c]
+                dlin[i, c] = dlin[i - 1, c]
+                dcube[i, c] = dcube[i - 1, c]
+            continue
+        for c in range(3):
+            x = rgb[i, c]
+            v = min(max(x, k[0]), k[1])
+            if v <= k[2]:
+                lin[c] = v * k[3]
+                d = k[3]
+            else:
+                u = (v + k[4]) * k[5]
+                lin[c] = u ** k[6]
+                d = k[6] * lin[c] / u * k[5]
+            dlin[i, c] = d if (x >= k[0] and x <= k[1]) else k[0]  # the clamp to [0, 1] cuts the gradient
+        for r in range(3):
+            s = m1[r, 0] * lin[0] + m1[r, 1] * lin[1] + m1[r, 2] * lin[2]
+            if s >= k[8]:
+                cube[r] = s ** k[7]
+                dcube[i, r] = k[7] / (cube[r] * cube[r])
+            else:  # black: the clamp holds s at 1e-9, no gradient
+                cube[r] = k[8] ** k[7]
+                dcube[i, r] = k[0]
+        for r in range(3):
+            lab[i, r] = m2[r, 0] * cube[0] + m2[r, 1] * cube[1] + m2[r, 2] * cube[2]
+    return lab, dlin, dcube
+
+
+def oklab(rgb: np.ndarray, m1: np.ndarray, m2: np.ndarray):
+    """(Oklab, d linear / d sRGB, d cube root / d lms) of (N, 3) sRGB pixels (the forward of
+    `lowpoly.optimize.guidance.Oklab`), in rgb's dtype."""
+    dt = rgb.dtype
+    k = np.array([0.0, 1.0, 0.04045, 1 / 12.92, 0.055, 1 / 1.055, 2.4, 1 / 3, 1e-9], dt)
+    return _oklab_kernel(rgb, m1.astype(dt), m2.astype(dt), k)

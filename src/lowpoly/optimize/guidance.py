@@ -19,10 +19,11 @@ from __future__ import annotations
 
 from typing import Protocol
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
-from .fused import PyramidLoss
+from .fused import PyramidLoss, oklab
 
 _M1 = torch.tensor(
     [
@@ -46,6 +47,21 @@ class Guidance(Protocol):
     def __call__(self, image: torch.Tensor) -> torch.Tensor: ...
 
 
+def _oklab_torch(rgb, m1, m2):
+    """(Oklab, d linear / d sRGB, d cube root / d lms) of an (..., 3) sRGB tensor in torch ops."""
+    c = rgb.clamp(0.0, 1.0)
+    low = c <= 0.04045
+    u = c.mul(1.0 / 1.055).add_(0.055 / 1.055)  # >= 0.052: no clamp needed
+    high = u.pow(2.4)
+    lin = torch.where(low, c * (1.0 / 12.92), high)
+    dlin = torch.where(low, 1.0 / 12.92, high.div_(u).mul_(2.4 / 1.055))
+    dlin.mul_(rgb == c)  # the clamp cuts the gradient outside [0, 1]
+    s = lin @ m1.T
+    cube = s.clamp_min(1e-9).pow_(1.0 / 3.0)
+    dcube = cube.square().mul_(3.0).reciprocal_().masked_fill_(s < 1e-9, 0.0)  # black: clamped, no gradient
+    return cube @ m2.T, dlin, dcube
+
+
 class Oklab(torch.autograd.Function):
     """`srgb_to_oklab` as an autograd function, with its derivatives taken in the forward pass from the
     powers it computes anyway (d u^2.4 = 2.4·u^2.4/u, d s^(1/3) = 1/(3·s^(2/3))): the backward is two 3×3
@@ -54,17 +70,15 @@ class Oklab(torch.autograd.Function):
     @staticmethod
     def forward(ctx, rgb):
         m1, m2 = _M1.to(rgb), _M2.to(rgb)
-        c = rgb.clamp(0.0, 1.0)
-        low = c <= 0.04045
-        u = ((c + 0.055) / 1.055).clamp_min(1e-8)
-        high = u**2.4
-        lin = torch.where(low, c / 12.92, high)
-        dlin = torch.where(low, 1.0 / 12.92, 2.4 * high / (1.055 * u)) * ((rgb >= 0) & (rgb <= 1))
-        s = lin @ m1.T
-        cube = s.clamp_min(1e-9) ** (1.0 / 3.0)
-        dcube = torch.where(s >= 1e-9, 1.0 / (3.0 * cube * cube), 0.0)
+        if rgb.device.type == "cpu":  # compiled, one pass (lowpoly.optimize.fused)
+            x = np.ascontiguousarray(rgb.detach().numpy().reshape(-1, 3))
+            lab, dlin, dcube = (
+                torch.from_numpy(a).reshape(rgb.shape) for a in oklab(x, m1.numpy(), m2.numpy())
+            )
+        else:
+            lab, dlin, dcube = _oklab_torch(rgb, m1, m2)
         ctx.save_for_backward(dlin, dcube, m1, m2)
-        return cube @ m2.T
+        return lab
 
     @staticmethod
     def backward(ctx, grad):
