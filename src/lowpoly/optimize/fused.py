@@ -137,77 +137,67 @@ class Blend(torch.autograd.Function):
 
 
 @njit(cache=True)
-def _block_means(lab, k, channels):
-    # k×k area averages of the first `channels` channels of an (H, W, C) image (partial blocks at the far
-    # edges average what they hold: avg_pool2d with ceil_mode and count_include_pad=False)
-    H, W = lab.shape[0], lab.shape[1]
-    h, w = (H + k - 1) // k, (W + k - 1) // k
+def _block_sums(src, count, r, channels):
+    # sums of the first `channels` channels and of `count` (H×W) over r×r blocks of an (H, W, C) grid; the
+    # last blocks may be partial (what avg_pool2d does with ceil_mode and count_include_pad=False)
+    H, W = src.shape[0], src.shape[1]
+    h, w = (H + r - 1) // r, (W + r - 1) // r
     out = np.zeros((h, w, channels), np.float64)
-    for i in range(h):
-        y1 = min(H, (i + 1) * k)
-        for y in range(i * k, y1):
-            for j in range(w):
-                x1 = min(W, (j + 1) * k)
-                for x in range(j * k, x1):
-                    for c in range(channels):
-                        out[i, j, c] += lab[y, x, c]
-        for j in range(w):
-            n = (y1 - i * k) * (min(W, (j + 1) * k) - j * k)
+    n = np.zeros((h, w), np.float64)
+    i = 0
+    for y in range(H):
+        if y > 0 and y % r == 0:
+            i += 1
+        j = 0
+        m = 0
+        for x in range(W):
+            if m == r:
+                j += 1
+                m = 0
+            m += 1
+            n[i, j] += count[y, x]
             for c in range(channels):
-                out[i, j, c] /= n
-    return out
+                out[i, j, c] += src[y, x, c]
+    return out, n
 
 
 @njit(cache=True)
-def _spread(grad, g, k):
-    # adds the gradient `g` of the k×k block means to the pixels of (H, W, C) `grad`
-    H, W = grad.shape[0], grad.shape[1]
-    for i in range(g.shape[0]):
-        y1 = min(H, (i + 1) * k)
-        for j in range(g.shape[1]):
-            x1 = min(W, (j + 1) * k)
-            n = (y1 - i * k) * (x1 - j * k)
-            for c in range(g.shape[2]):
-                g[i, j, c] /= n
-        for y in range(i * k, y1):
-            for j in range(g.shape[1]):
-                for x in range(j * k, min(W, (j + 1) * k)):
-                    for c in range(g.shape[2]):
-                        grad[y, x, c] += g[i, j, c]
+def _push(coarse, fine, r):
+    # adds each r×r block's value of `coarse` to every cell of the block in `fine` (the first channels)
+    H, W = fine.shape[0], fine.shape[1]
+    i = 0
+    for y in range(H):
+        if y > 0 and y % r == 0:
+            i += 1
+        j = 0
+        m = 0
+        for x in range(W):
+            if m == r:
+                j += 1
+                m = 0
+            m += 1
+            for c in range(coarse.shape[2]):
+                fine[y, x, c] += coarse[i, j, c]
 
 
 @njit(cache=True)
-def _level_loss(lab, target, k, weight, grad):
-    # weight · mean((blockmean_k(lab) − target)²), its gradient added to `grad`
-    if k == 1:  # the image itself: one pass
-        scale = weight / lab.size
-        loss = 0.0
-        for y in range(lab.shape[0]):
-            for x in range(lab.shape[1]):
-                for c in range(lab.shape[2]):
-                    r = np.float64(lab[y, x, c]) - target[y, x, c]
-                    loss += r * r
-                    grad[y, x, c] += 2.0 * r * scale
-        return loss * scale
-    p = _block_means(lab, k, target.shape[2])
-    scale = weight / p.size
+def _squared_error(mean, target, weight, grad):
+    # weight · mean((mean − target)²) over all values; its gradient with respect to `mean` into `grad`
+    scale = weight / target.size
     loss = 0.0
-    for i in range(p.shape[0]):
-        for j in range(p.shape[1]):
-            for c in range(p.shape[2]):
-                r = p[i, j, c] - target[i, j, c]
+    for i in range(target.shape[0]):
+        for j in range(target.shape[1]):
+            for c in range(target.shape[2]):
+                r = np.float64(mean[i, j, c]) - target[i, j, c]
                 loss += r * r
-                p[i, j, c] = 2.0 * r * scale
-    _spread(grad, p, k)
+                grad[i, j, c] += 2.0 * r * scale
     return loss * scale
 
 
 @njit(cache=True)
-def _edge_loss(lab, tx, ty, k, weight, grad):
-    # weight · (mean((∂x q − tx)²) + mean((∂y q − ty)²)), q the k×k block means of the lightness
-    q = _block_means(lab, k, 1)
+def _edge_error(q, tx, ty, weight, g):
+    # weight · (mean((∂x q − tx)²) + mean((∂y q − ty)²)) of the lightness q (h×w×C, channel 0); gradient into g
     h, w = q.shape[0], q.shape[1]
-    g = np.zeros((h, w, 1), np.float64)
     sx, sy = weight / (h * (w - 1)), weight / ((h - 1) * w)
     loss = 0.0
     for i in range(h):
@@ -222,8 +212,39 @@ def _edge_loss(lab, tx, ty, k, weight, grad):
             loss += sy * r * r
             g[i + 1, j, 0] += 2.0 * sy * r
             g[i, j, 0] -= 2.0 * sy * r
-    _spread(grad, g, k)
     return loss
+
+
+def pyramid_loss(lab: np.ndarray, levels, edges, edge_weight: float) -> tuple[float, np.ndarray]:
+    """(loss, d loss / d lab) of `PyramidLoss` for an (H, W, 3) array.
+
+    Each level's block sums are built from the finest level whose factor divides its own (the image for
+    the first), and the gradients flow back the same way: one pass over the image each way however many
+    levels there are, for the default factors 1, 2, 4, 8."""
+    ks = sorted(
+        {k for k, _ in levels if k > 1} | ({edges[0]} if edges is not None and edges[0] > 1 else set())
+    )
+    ones = np.ones(lab.shape[:2])
+    sums = {1: (lab, ones)}
+    base = {}
+    for k in ks:
+        base[k] = max(b for b in sums if k % b == 0)
+        s, n = _block_sums(*sums[base[k]], k // base[k], 3)
+        sums[k] = (s, n)
+    means = {k: (s if k == 1 else s / n[..., None]) for k, (s, n) in sums.items()}
+    grads = {k: np.zeros(means[k].shape) for k in ks}
+    grad = np.zeros_like(lab)
+    loss = 0.0
+    for k, t in levels:
+        loss += _squared_error(means[k], t, 1.0 / len(levels), grad if k == 1 else grads[k])
+    if edges is not None and edge_weight > 0:
+        k, tx, ty = edges
+        loss += _edge_error(means[k], tx, ty, float(edge_weight), grad if k == 1 else grads[k])
+    # each pixel of a block gets the block mean's gradient ÷ its count: pushed down from the coarsest level
+    per_pixel = {k: grads[k] / sums[k][1][..., None] for k in ks}
+    for k in reversed(ks):
+        _push(per_pixel[k], grad if base[k] == 1 else per_pixel[base[k]], k // base[k])
+    return loss, grad
 
 
 class PyramidLoss(torch.autograd.Function):
@@ -234,14 +255,7 @@ class PyramidLoss(torch.autograd.Function):
     @staticmethod
     def forward(ctx, lab, levels, edges, edge_weight):
         """`levels`: ((k, (h, w, 3) target block means), ...); `edges`: (k, tx (h, w−1), ty (h−1, w)) or None."""
-        x = np.ascontiguousarray(lab.detach().numpy())
-        grad = np.zeros_like(x)
-        loss = 0.0
-        for k, t in levels:
-            loss += _level_loss(x, t, k, 1.0 / len(levels), grad)
-        if edges is not None and edge_weight > 0:
-            k, tx, ty = edges
-            loss += _edge_loss(x, tx, ty, k, float(edge_weight), grad)
+        loss, grad = pyramid_loss(np.ascontiguousarray(lab.detach().numpy()), levels, edges, edge_weight)
         ctx.grad = torch.from_numpy(grad)
         return torch.tensor(loss, dtype=lab.dtype)
 
