@@ -137,24 +137,15 @@ class Blend(torch.autograd.Function):
 
 
 @njit(cache=True)
-def _block_sums(src, count, r, channels):
-    # sums of the first `channels` channels and of `count` (H×W) over r×r blocks of an (H, W, C) grid; the
-    # last blocks may be partial (what avg_pool2d does with ceil_mode and count_include_pad=False)
-    H, W = src.shape[0], src.shape[1]
-    h, w = (H + r - 1) // r, (W + r - 1) // r
-    out = np.zeros((h, w, channels), np.float64)
-    n = np.zeros((h, w), np.float64)
-    i = 0
-    for y in range(H):
-        if y > 0 and y % r == 0:
-            i += 1
-        j = 0
-        m = 0
-        for x in range(W):
-            if m == r:
-                j += 1
-                m = 0
-            m += 1
+def _block_sums(src, count, rows, cols, channels):
+    # sums of the first `channels` channels and of `count` (H×W) over the blocks of an (H, W, C) grid:
+    # cell (y, x) is in block (rows[y], cols[x])
+    out = np.zeros((rows[-1] + 1, cols[-1] + 1, channels), np.float64)
+    n = np.zeros((rows[-1] + 1, cols[-1] + 1), np.float64)
+    for y in range(src.shape[0]):
+        i = rows[y]
+        for x in range(src.shape[1]):
+            j = cols[x]
             n[i, j] += count[y, x]
             for c in range(channels):
                 out[i, j, c] += src[y, x, c]
@@ -162,20 +153,12 @@ def _block_sums(src, count, r, channels):
 
 
 @njit(cache=True)
-def _push(coarse, fine, r):
-    # adds each r×r block's value of `coarse` to every cell of the block in `fine` (the first channels)
-    H, W = fine.shape[0], fine.shape[1]
-    i = 0
-    for y in range(H):
-        if y > 0 and y % r == 0:
-            i += 1
-        j = 0
-        m = 0
-        for x in range(W):
-            if m == r:
-                j += 1
-                m = 0
-            m += 1
+def _push(coarse, fine, rows, cols):
+    # adds each block's value of `coarse` to every cell of the block in `fine` (the first channels)
+    for y in range(fine.shape[0]):
+        i = rows[y]
+        for x in range(fine.shape[1]):
+            j = cols[x]
             for c in range(coarse.shape[2]):
                 fine[y, x, c] += coarse[i, j, c]
 
@@ -215,6 +198,12 @@ def _edge_error(q, tx, ty, weight, g):
     return loss
 
 
+def _blocks(shape, r: int):
+    """Block row and column of each cell of an (H, W, ...) grid cut into r×r blocks (the last ones partial,
+    as avg_pool2d's with ceil_mode and count_include_pad=False)."""
+    return np.arange(shape[0]) // r, np.arange(shape[1]) // r
+
+
 def pyramid_loss(lab: np.ndarray, levels, edges, edge_weight: float) -> tuple[float, np.ndarray]:
     """(loss, d loss / d lab) of `PyramidLoss` for an (H, W, 3) array.
 
@@ -229,7 +218,7 @@ def pyramid_loss(lab: np.ndarray, levels, edges, edge_weight: float) -> tuple[fl
     base = {}
     for k in ks:
         base[k] = max(b for b in sums if k % b == 0)
-        s, n = _block_sums(*sums[base[k]], k // base[k], 3)
+        s, n = _block_sums(*sums[base[k]], *_blocks(sums[base[k]][1].shape, k // base[k]), 3)
         sums[k] = (s, n)
     means = {k: (s if k == 1 else s / n[..., None]) for k, (s, n) in sums.items()}
     grads = {k: np.zeros(means[k].shape) for k in ks}
@@ -243,7 +232,8 @@ def pyramid_loss(lab: np.ndarray, levels, edges, edge_weight: float) -> tuple[fl
     # each pixel of a block gets the block mean's gradient ÷ its count: pushed down from the coarsest level
     per_pixel = {k: grads[k] / sums[k][1][..., None] for k in ks}
     for k in reversed(ks):
-        _push(per_pixel[k], grad if base[k] == 1 else per_pixel[base[k]], k // base[k])
+        fine = grad if base[k] == 1 else per_pixel[base[k]]
+        _push(per_pixel[k], fine, *_blocks(fine.shape, k // base[k]))
     return loss, grad
 
 
