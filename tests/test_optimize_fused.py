@@ -135,7 +135,7 @@ def test_compiled_guidance_loss_equals_the_torch_formulation(size):
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_compiled_oklab_equals_the_torch_formulation(dtype):
-    from lowpoly.optimize.fused import oklab
+    from lowpoly.optimize.fused import oklab, oklab_backward
     from lowpoly.optimize.guidance import _oklab_torch
 
     gen = torch.Generator().manual_seed(3)
@@ -143,8 +143,16 @@ def test_compiled_oklab_equals_the_torch_formulation(dtype):
     rgb[100:200] = rgb[100]  # runs of equal pixels (the compiled kernel copies those)
     rgb[200:220] = 0.0  # black: the cube root's clamp
     rgb[220, :] = torch.tensor([0.04045, 1.0, 0.5])
+    rgb[300:320] = rgb[280:300]  # equal to the pixel 20 before (the one above, in rows of 20)
     m1, m2 = _M1.to(dtype), _M2.to(dtype)
-    got = oklab(rgb.numpy(), m1.numpy(), m2.numpy())
     tol = 1e-12 if dtype == torch.float64 else 1e-5
-    for a, b in zip(got, _oklab_torch(rgb, m1, m2), strict=True):
-        assert np.allclose(a, b.numpy(), rtol=tol, atol=tol)
+    for width in (1, 20):
+        got = oklab(rgb.numpy(), m1.numpy(), m2.numpy(), width)
+        for a, b in zip(got, _oklab_torch(rgb, m1, m2), strict=True):
+            assert np.allclose(a, b.numpy(), rtol=tol, atol=tol)
+    # and the compiled backward is the two products of the torch one
+    grad = torch.randn(400, 3, generator=gen, dtype=dtype)
+    _, dlin, dcube = _oklab_torch(rgb, m1, m2)
+    ref = ((grad @ m2) * dcube) @ m1 * dlin
+    got = oklab_backward(grad.numpy(), dlin.numpy(), dcube.numpy(), m1.numpy(), m2.numpy())
+    assert np.allclose(got, ref.numpy(), rtol=tol, atol=tol)

@@ -255,10 +255,11 @@ class PyramidLoss(torch.autograd.Function):
 
 
 @njit(cache=True, fastmath=True)
-def _oklab_kernel(rgb, m1, m2, k):
+def _oklab_kernel(rgb, m1, m2, k, width):
     # sRGB → Oklab of (N, 3) pixels with the two derivatives the backward needs; `k` holds the constants in
     # rgb's dtype so the arithmetic stays in it: 0, 1, 0.04045, 1/12.92, 0.055, 1/1.055, 2.4, 1/3, 1e-9.
-    # A pixel equal to the one before it (most of a flat-shaded render) copies its results.
+    # A pixel equal to the one before it or the one above it (rows of `width` pixels), as most of a
+    # flat-shaded render is, copies its results.
     n = rgb.shape[0]
     lab = np.empty_like(rgb)
     dlin = np.empty_like(rgb)
@@ -266,11 +267,16 @@ def _oklab_kernel(rgb, m1, m2, k):
     lin = np.empty(3, rgb.dtype)
     cube = np.empty(3, rgb.dtype)
     for i in range(n):
-        if i > 0 and rgb[i, 0] == rgb[i - 1, 0] and rgb[i, 1] == rgb[i - 1, 1] and rgb[i, 2] == rgb[i - 1, 2]:
+        same = -1
+        for o in (i - 1, i - width):
+            if o >= 0 and rgb[i, 0] == rgb[o, 0] and rgb[i, 1] == rgb[o, 1] and rgb[i, 2] == rgb[o, 2]:
+                same = o
+                break
+        if same >= 0:
             for c in range(3):
-                lab[i, c] = lab[i - 1, c]
-                dlin[i, c] = dlin[i - 1, c]
-                dcube[i, c] = dcube[i - 1, c]
+                lab[i, c] = lab[same, c]
+                dlin[i, c] = dlin[same, c]
+                dcube[i, c] = dcube[same, c]
             continue
         for c in range(3):
             x = rgb[i, c]
@@ -296,9 +302,23 @@ def _oklab_kernel(rgb, m1, m2, k):
     return lab, dlin, dcube
 
 
-def oklab(rgb: np.ndarray, m1: np.ndarray, m2: np.ndarray):
-    """(Oklab, d linear / d sRGB, d cube root / d lms) of (N, 3) sRGB pixels (the forward of
-    `lowpoly.optimize.guidance.Oklab`), in rgb's dtype."""
+def oklab(rgb: np.ndarray, m1: np.ndarray, m2: np.ndarray, width: int = 1):
+    """(Oklab, d linear / d sRGB, d cube root / d lms) of (N, 3) sRGB pixels, rows of `width` pixels (the
+    forward of `lowpoly.optimize.guidance.Oklab`), in rgb's dtype."""
     dt = rgb.dtype
     k = np.array([0.0, 1.0, 0.04045, 1 / 12.92, 0.055, 1 / 1.055, 2.4, 1 / 3, 1e-9], dt)
-    return _oklab_kernel(rgb, m1.astype(dt), m2.astype(dt), k)
+    return _oklab_kernel(rgb, m1.astype(dt), m2.astype(dt), k, max(1, int(width)))
+
+
+@njit(cache=True)
+def oklab_backward(grad, dlin, dcube, m1, m2):
+    """d loss / d sRGB of (N, 3) pixels from d loss / d Oklab and the derivatives `oklab` saved:
+    ((grad · M2) ∘ dcube) · M1 ∘ dlin, per pixel."""
+    out = np.empty_like(grad)
+    h = np.empty(3, grad.dtype)
+    for i in range(grad.shape[0]):
+        for r in range(3):
+            h[r] = (grad[i, 0] * m2[0, r] + grad[i, 1] * m2[1, r] + grad[i, 2] * m2[2, r]) * dcube[i, r]
+        for c in range(3):
+            out[i, c] = (h[0] * m1[0, c] + h[1] * m1[1, c] + h[2] * m1[2, c]) * dlin[i, c]
+    return out

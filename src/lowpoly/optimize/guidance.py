@@ -23,7 +23,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from .fused import PyramidLoss, oklab
+from .fused import PyramidLoss, oklab, oklab_backward
 
 _M1 = torch.tensor(
     [
@@ -72,8 +72,9 @@ class Oklab(torch.autograd.Function):
         m1, m2 = _M1.to(rgb), _M2.to(rgb)
         if rgb.device.type == "cpu":  # compiled, one pass (lowpoly.optimize.fused)
             x = np.ascontiguousarray(rgb.detach().numpy().reshape(-1, 3))
+            width = rgb.shape[-2] if rgb.dim() >= 3 else 1
             lab, dlin, dcube = (
-                torch.from_numpy(a).reshape(rgb.shape) for a in oklab(x, m1.numpy(), m2.numpy())
+                torch.from_numpy(a).reshape(rgb.shape) for a in oklab(x, m1.numpy(), m2.numpy(), width)
             )
         else:
             lab, dlin, dcube = _oklab_torch(rgb, m1, m2)
@@ -83,6 +84,10 @@ class Oklab(torch.autograd.Function):
     @staticmethod
     def backward(ctx, grad):
         dlin, dcube, m1, m2 = ctx.saved_tensors
+        if grad.device.type == "cpu":
+            g = np.ascontiguousarray(grad.detach().numpy().reshape(-1, 3), dlin.numpy().dtype)
+            flat = (a.numpy().reshape(-1, 3) for a in (dlin, dcube))
+            return torch.from_numpy(oklab_backward(g, *flat, m1.numpy(), m2.numpy())).reshape(grad.shape)
         return ((grad @ m2) * dcube) @ m1 * dlin
 
 
