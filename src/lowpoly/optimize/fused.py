@@ -1,10 +1,11 @@
 """Compiled CPU kernels (numba) with hand-written gradients for the hot spots of an optimizer step: the
-rasterizer's blend of its (face, pixel) pairs (`Blend`) and the image guidance's pyramid loss
-(`PyramidLoss`).
+rasterizer's blend of its (face, pixel) pairs (`Blend`), the image guidance's sRGB → Oklab conversion
+(`oklab`, `oklab_backward`) and its pyramid loss (`PyramidLoss`).
 
 Autograd through the torch formulation (`lowpoly.optimize.raster._blend`, kept for CUDA) spent most of an
 optimizer step in small element-wise ops and their backward: index_add/index_select pairs, the
-normalisation, the clamps; and the pyramid's pooling and squared errors were a dozen more ops each way.
+normalisation, the clamps; the Oklab conversion and the pyramid's pooling and squared errors were a dozen
+more ops each way.
 Each kernel computes the same thing as its torch formulation, which stays for CUDA (the tests compare both,
 values and gradients, and check the gradients against finite differences); sums are accumulated in double.
 
