@@ -19,8 +19,11 @@ from __future__ import annotations
 
 from typing import Protocol
 
+import numpy as np
 import torch
 import torch.nn.functional as F
+
+from .fused import PyramidLoss, oklab, oklab_backward
 
 _M1 = torch.tensor(
     [
@@ -44,13 +47,53 @@ class Guidance(Protocol):
     def __call__(self, image: torch.Tensor) -> torch.Tensor: ...
 
 
+def _oklab_torch(rgb, m1, m2):
+    """(Oklab, d linear / d sRGB, d cube root / d lms) of an (..., 3) sRGB tensor in torch ops."""
+    c = rgb.clamp(0.0, 1.0)
+    low = c <= 0.04045
+    u = c.mul(1.0 / 1.055).add_(0.055 / 1.055)  # >= 0.052: no clamp needed
+    high = u.pow(2.4)
+    lin = torch.where(low, c * (1.0 / 12.92), high)
+    dlin = torch.where(low, 1.0 / 12.92, high.div_(u).mul_(2.4 / 1.055))
+    dlin.mul_(rgb == c)  # the clamp cuts the gradient outside [0, 1]
+    s = lin @ m1.T
+    cube = s.clamp_min(1e-9).pow_(1.0 / 3.0)
+    dcube = cube.square().mul_(3.0).reciprocal_().masked_fill_(s < 1e-9, 0.0)  # black: clamped, no gradient
+    return cube @ m2.T, dlin, dcube
+
+
+class Oklab(torch.autograd.Function):
+    """`srgb_to_oklab` as an autograd function, with its derivatives taken in the forward pass from the
+    powers it computes anyway (d u^2.4 = 2.4·u^2.4/u, d s^(1/3) = 1/(3·s^(2/3))): the backward is two 3×3
+    products and no further powers, where autograd would take a power per element for each of the two."""
+
+    @staticmethod
+    def forward(ctx, rgb):
+        m1, m2 = _M1.to(rgb), _M2.to(rgb)
+        if rgb.device.type == "cpu":  # compiled, one pass (lowpoly.optimize.fused)
+            x = np.ascontiguousarray(rgb.detach().numpy().reshape(-1, 3))
+            width = rgb.shape[-2] if rgb.dim() >= 3 else 1
+            lab, dlin, dcube = (
+                torch.from_numpy(a).reshape(rgb.shape) for a in oklab(x, m1.numpy(), m2.numpy(), width)
+            )
+        else:
+            lab, dlin, dcube = _oklab_torch(rgb, m1, m2)
+        ctx.save_for_backward(dlin, dcube, m1, m2)
+        return lab
+
+    @staticmethod
+    def backward(ctx, grad):
+        dlin, dcube, m1, m2 = ctx.saved_tensors
+        if grad.device.type == "cpu":
+            g = np.ascontiguousarray(grad.detach().numpy().reshape(-1, 3), dlin.numpy().dtype)
+            flat = (a.numpy().reshape(-1, 3) for a in (dlin, dcube))
+            return torch.from_numpy(oklab_backward(g, *flat, m1.numpy(), m2.numpy())).reshape(grad.shape)
+        return ((grad @ m2) * dcube) @ m1 * dlin
+
+
 def srgb_to_oklab(rgb: torch.Tensor) -> torch.Tensor:
     """Differentiable sRGB → Oklab on (..., 3) tensors (Ottosson 2020)."""
-    c = rgb.clamp(0.0, 1.0)
-    lin = torch.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055).clamp_min(1e-8) ** 2.4)
-    lms = lin @ _M1.to(rgb).T
-    lms = lms.clamp_min(1e-9) ** (1.0 / 3.0)
-    return lms @ _M2.to(rgb).T
+    return Oklab.apply(rgb)
 
 
 def _pool(img: torch.Tensor, k: int) -> torch.Tensor:
@@ -90,8 +133,19 @@ class ImageGuidance:
         lab = srgb_to_oklab(target.float()).permute(2, 0, 1)
         self.target = [_pool(lab, s) for s in self.scales]
         self.target_edges = _grads(_pool(lab[:1], self.edge_scale))
+        # the same targets (H, W, C)-major for the compiled loss (lowpoly.optimize.fused), used on the CPU
+        # when every level the edge term differentiates is at least 2 × 2 (a smaller one has no mean)
+        q = self.target_edges[0]
+        self._fused = target.device.type == "cpu" and min(q.shape[1], q.shape[2] + 1) >= 2
+        self._levels = [
+            (s, t.permute(1, 2, 0).double().contiguous().numpy())
+            for s, t in zip(self.scales, self.target, strict=True)
+        ]
+        self._edges = (self.edge_scale, *(t[0].double().contiguous().numpy() for t in self.target_edges))
 
     def __call__(self, image: torch.Tensor) -> torch.Tensor:
+        if self._fused and image.device.type == "cpu":
+            return PyramidLoss.apply(srgb_to_oklab(image), self._levels, self._edges, self.edge_weight)
         lab = srgb_to_oklab(image).permute(2, 0, 1)
         loss = sum(((_pool(lab, s) - t) ** 2).mean() for s, t in zip(self.scales, self.target, strict=True))
         loss = loss / len(self.scales)
