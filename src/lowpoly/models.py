@@ -51,7 +51,10 @@ def local_model(spec, what: str) -> Path:
     )
 
 
-def _read_json(path: Path) -> dict:
+def _read_json(path: Path, missing: str | None = None) -> dict:
+    """The JSON file at `path`; with `missing`, a path that is not a file is refused with that message."""
+    if missing is not None and not path.is_file():
+        raise InputError(missing)
     try:
         return json.loads(path.read_text())
     except (OSError, ValueError) as e:
@@ -192,13 +195,11 @@ def _load_controlnet(spec, dtype):
                 f"ControlNet {str(spec)!r}: could not read it as a single-file ControlNet checkpoint "
                 f"({type(e).__name__}); give a diffusers ControlNet folder (config.json + weights)"
             ) from None
-    cfg = p / "config.json"
-    if not cfg.is_file():
-        raise InputError(
-            f"ControlNet {str(spec)!r} is not a diffusers ControlNet folder (no config.json): give the folder "
-            "of a depth ControlNet, e.g. one saved by ControlNetModel.save_pretrained"
-        )
-    info = _read_json(cfg)
+    info = _read_json(
+        p / "config.json",
+        missing=f"ControlNet {str(spec)!r} is not a diffusers ControlNet folder (no config.json): give the "
+        "folder of a depth ControlNet, e.g. one saved by ControlNetModel.save_pretrained",
+    )
     kind = info.get("_class_name") or ",".join(info.get("architectures") or [])
     if "ControlNet" not in kind:
         raise InputError(
@@ -266,13 +267,11 @@ def _load_diffusion(model, controlnet, device, fp16) -> Diffusion:
                 "pipeline folder (convert the checkpoint once where the configs can be fetched)"
             ) from None
     else:
-        index = p / "model_index.json"
-        if not index.is_file():
-            raise InputError(
-                f"diffusion model {str(model)!r} is not a diffusers pipeline folder (no model_index.json): give "
-                "a Stable Diffusion 1.x/2.x or SDXL folder, e.g. one saved by DiffusionPipeline.save_pretrained"
-            )
-        info = _read_json(index)
+        info = _read_json(
+            p / "model_index.json",
+            missing=f"diffusion model {str(model)!r} is not a diffusers pipeline folder (no model_index.json): "
+            "give a Stable Diffusion 1.x/2.x or SDXL folder, e.g. one saved by DiffusionPipeline.save_pretrained",
+        )
         kind = str(info.get("_class_name", ""))
         if not kind.startswith("StableDiffusion") or not {"unet", "vae", "text_encoder"} <= set(info):
             raise InputError(
