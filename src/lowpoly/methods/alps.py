@@ -252,61 +252,46 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
     return outs
 
 
+def _setting(flag: str, dest: str, type, help: str, **kw) -> Option:
+    """alps' `Option` for the `AlpsConfig` field `dest`, its default read from there (written once)."""
+    return Option(flag, dest, type, getattr(AlpsConfig, dest), help, **kw)
+
+
 @register(
     "alps",
     "ALPS optimizer: stippled Delaunay, color field, safe gradient steps, fine-to-coarse simplification",
     options=(
-        Option("--steps", "steps", int, AlpsConfig.steps, "optimization steps"),
-        Option(
+        _setting("--steps", "steps", int, "optimization steps"),
+        _setting(
             "--refine-steps",
             "refine_steps",
             int,
-            AlpsConfig.refine_steps,
             "extra steps fitting the argmax version's geometry to exact palette colors (0: paper's argmax)",
         ),
-        Option(
-            "--symmetry",
-            "symmetry",
-            None,
-            AlpsConfig.symmetry,
-            "exact vertical mirror symmetry",
-            action="store_true",
-        ),
-        Option(
+        _setting("--symmetry", "symmetry", None, "exact vertical mirror symmetry", action="store_true"),
+        _setting(
             "--grid",
             "grid",
             None,
-            AlpsConfig.grid,
             "Eulerian grid, fixed topology (needs an even --faces)",
             action="store_true",
         ),
-        Option(
-            "--circle",
-            "circle",
-            None,
-            AlpsConfig.circle,
-            "a fixed ring of vertices; only the inside moves",
-            action="store_true",
+        _setting(
+            "--circle", "circle", None, "a fixed ring of vertices; only the inside moves", action="store_true"
         ),
-        Option(
-            "--density",
-            "density",
-            str,
-            AlpsConfig.density,
-            "grayscale image: where to put detail (white = more)",
-            metavar="MAP",
+        _setting(
+            "--density", "density", str, "grayscale image: where to put detail (white = more)", metavar="MAP"
         ),
-        Option("--gamma", "gamma", float, AlpsConfig.gamma, "density contrast (> 1 concentrates detail)"),
-        Option("--fairness", "fairness", float, AlpsConfig.fairness, "weight of the triangle-fairness term"),
-        Option(
+        _setting("--gamma", "gamma", float, "density contrast (> 1 concentrates detail)"),
+        _setting("--fairness", "fairness", float, "weight of the triangle-fairness term"),
+        _setting(
             "--no-plan",
             "plan",
             None,
-            AlpsConfig.plan,
             "no color plan: steer towards the palette-mapped photo (the paper's image guidance)",
             action="store_false",
         ),
-        Option("--device", "device", str, AlpsConfig.device, "torch device: cpu or cuda"),
+        _setting("--device", "device", str, "torch device: cpu or cuda"),
         *GUIDANCE_OPTIONS,
     ),
     default_stat="mean",
