@@ -38,6 +38,7 @@ from ..mesh import Mesh
 from ..options import Option
 from . import common as C
 from .crochet_pattern import MIN_ROWS, MIN_STITCHES, PiecePattern, piece_pattern, yarn_cm
+from .patchwork import PAGE, check_page
 from .registry import register
 
 GAUGE = 20.0  # single crochet stitches per 10 cm (the 0.5 cm stitch of the tapestry comparison)
@@ -474,7 +475,7 @@ OPTIONS = (
         "crochet: height of one tapestry row (default: from --row-gauge)",
         metavar="CM",
     ),
-    Option("--page", "page", str, "a4", "patchwork/crochet: PDF page size", choices=("a4", "letter")),
+    PAGE,
 )
 
 
@@ -496,9 +497,7 @@ def run(
     row_cm: float | None = None,
     page: str = "a4",
 ) -> dict:
-    page = page.lower()
-    if page not in ("a4", "letter"):
-        raise InputError(f"unknown page size {page!r}: use a4 or letter")
+    page = check_page(page)
     p = plan(mesh, width_mm, stitch_cm, row_cm, image, gauge, row_gauge, yarn_per_stitch_cm)
     write(p, folder, page)
     seam = (

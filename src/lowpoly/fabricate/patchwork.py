@@ -44,6 +44,8 @@ from . import common as C
 from .registry import register
 
 PAGES = {"a4": (210.0, 297.0), "letter": (215.9, 279.4)}
+# the PDF page size, an option of patchwork and crochet alike
+PAGE = Option("--page", "page", str, "a4", "patchwork/crochet: PDF page size", choices=tuple(PAGES))
 PDF_MARGIN_MM = 10.0
 SEAM_MM = 6.35  # 1/4 inch
 
@@ -236,6 +238,14 @@ def tiles(layout: tuple[float, float], printable: tuple[float, float], overlap: 
     nx = max(1, math.ceil((lw - overlap) / sx))
     ny = max(1, math.ceil((lh - overlap) / sy))
     return [(i * sx, j * sy, i, j) for j in range(ny) for i in range(nx)], (nx, ny), (sx, sy)
+
+
+def check_page(page: str) -> str:
+    """`page` in lower case, refused up front unless it is one of `PAGES`."""
+    page = page.lower()
+    if page not in PAGES:
+        raise InputError(f"unknown page size {page!r}: use {' or '.join(PAGES)}")
+    return page
 
 
 def write_pdf(pp: PatchworkPlan, path: Path, page: str = "a4", overlap_mm: float = 15.0) -> dict:
@@ -444,7 +454,7 @@ OPTIONS = (
     Option(
         "--seam-mm", "seam_mm", float, SEAM_MM, "patchwork: seam allowance (1/4 in = 6.35 mm)", metavar="MM"
     ),
-    Option("--page", "page", str, "a4", "patchwork/crochet: PDF page size", choices=tuple(PAGES)),
+    PAGE,
     Option(
         "--overlap-mm",
         "overlap_mm",
@@ -469,9 +479,7 @@ def run(
     page: str = "a4",
     overlap_mm: float = 15.0,
 ) -> dict:
-    page = page.lower()
-    if page not in PAGES:
-        raise InputError(f"unknown page size {page!r}: use {' or '.join(PAGES)}")
+    page = check_page(page)
     if not np.isfinite(overlap_mm) or not 0 <= overlap_mm <= 50:
         raise InputError(f"the page overlap must be between 0 and 50 mm, got {overlap_mm!r}")
     # lay the templates out a whole number of pages wide, so no column of pages is nearly empty
