@@ -32,6 +32,10 @@ from .manifest import Manifest, is_done, settings
 
 __all__ = ["batch", "run_batch", "Interrupted"]
 
+# how a batch runs: `run_batch`'s keywords after the sweeps and export settings (echo aside), which `batch`
+# takes among its own and the CLI from its flags of the same names
+RUN = ("workers", "dask", "dask_return", "retries", "force", "progress")
+
 
 class Interrupted(KeyboardInterrupt):
     """Ctrl-C (or SIGTERM) stopped the batch; the manifest holds every job finished so far."""
@@ -59,12 +63,6 @@ def batch(
     svg_width_mm: float | None = None,
     fabricate: str | None = None,
     width_mm: float | None = None,
-    workers: int | None = None,
-    dask: str | None = None,
-    dask_return: bool = False,
-    retries: int = 2,
-    force: bool = False,
-    progress: bool = False,
     **options,
 ) -> list[dict]:
     """Run `lowpoly.stylize` over many images and parameter combinations; return the manifest rows of
@@ -96,7 +94,11 @@ def batch(
         Redo jobs already finished (default: resume, skipping them).
     progress : bool
         A progress bar on stderr.
+
+    workers, dask, dask_return, retries, force and progress are `run_batch`'s (its signature holds their
+    defaults); every other keyword is a method option.
     """
+    run = {k: options.pop(k) for k in RUN if k in options}
     rows, _ = run_batch(
         inputs,
         out_dir,
@@ -119,12 +121,7 @@ def batch(
             fabricate=fabricate,
             width_mm=width_mm,
         ),
-        workers=workers,
-        dask=dask,
-        dask_return=dask_return,
-        retries=retries,
-        force=force,
-        progress=progress,
+        **run,
     )
     return rows
 

@@ -124,7 +124,7 @@ def _comma_list(convert, choices, palettes: bool):
 def run_command(args) -> int:
     from tqdm import tqdm
 
-    from . import Interrupted, run_batch
+    from . import RUN, Interrupted, run_batch
 
     if args.plan_out is not None:
         raise InputError("--plan-out writes one file: use it with lowpoly stylize, not batch")
@@ -146,20 +146,12 @@ def run_command(args) -> int:
         if not args.quiet:
             tqdm.write(f"lowpoly: failed: {line}", file=sys.stderr)
 
+    run = {k: getattr(args, k) for k in RUN if k != "progress"}  # --workers, --dask, ... by their dests
+    progress = not args.quiet and sys.stderr.isatty()
     try:
         with _sigterm_as_interrupt():
             _, summary = run_batch(
-                args.inputs,
-                args.output,
-                sweeps,
-                export,
-                workers=args.workers,
-                dask=args.dask,
-                dask_return=args.dask_return,
-                retries=args.retries,
-                force=args.force,
-                progress=not args.quiet and sys.stderr.isatty(),
-                echo=echo,
+                args.inputs, args.output, sweeps, export, progress=progress, echo=echo, **run
             )
     except Interrupted as stop:
         print(_summary(stop.summary, "interrupted") + "; rerun the same command to resume", file=sys.stderr)
