@@ -12,7 +12,7 @@ import textwrap
 
 from ._flags import to_flags
 from .errors import InputError
-from .options import DEFAULT_FACES, DEFAULT_SIZE
+from .options import DEFAULT_FACES, DEFAULT_SIZE, STYLIZE_PARAMETERS
 
 EPILOG_STYLIZE = """\
 examples:
@@ -263,22 +263,8 @@ def _cmd_stylize(args) -> int:
         faces = DEFAULT_FACES
     progress = not args.quiet and sys.stderr.isatty()
     image = streams.read_input(args.input)
-    mesh = stylize(
-        image,
-        method=args.method,
-        faces=faces,
-        palette=args.palette,
-        colors=args.colors,
-        seed=args.seed,
-        size=args.size,
-        stat=args.stat,
-        palette_match=args.palette_match,
-        progress=progress,
-        detail=args.detail,
-        subject=args.subject,
-        plan_out=args.plan_out,
-        **options,
-    )
+    own = {k: getattr(args, k) for k in STYLIZE_PARAMETERS} | {"faces": faces}  # by the flags' dests
+    mesh = stylize(image, **own, progress=progress, plan_out=args.plan_out, **options)
     if outs == [streams.STDIO]:
         export.save(
             mesh,

@@ -13,6 +13,20 @@ from typing import Any
 # what every entry point (CLI, Python API, batch, web app) uses when not told
 DEFAULT_FACES = 512  # exact triangle count
 DEFAULT_SIZE = 512  # working size: the longer side, in pixels
+# stylize's own parameters that the CLI (by its flags' dests) and every batch job pass on by name, in the
+# order batch output names list them after palette, faces and method
+STYLIZE_PARAMETERS = (
+    "method",
+    "faces",
+    "palette",
+    "colors",
+    "stat",
+    "seed",
+    "size",
+    "palette_match",
+    "detail",
+    "subject",
+)
 
 
 @dataclass(frozen=True)

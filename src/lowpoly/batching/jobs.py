@@ -29,14 +29,13 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..options import DEFAULT_FACES, DEFAULT_SIZE
+from ..options import DEFAULT_FACES, DEFAULT_SIZE, STYLIZE_PARAMETERS
 from ..plan import DETAIL
 
 # what a folder is searched for; a file named directly or matched by a glob is taken whatever its name
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".webp", ".bmp", ".gif")
 FORMATS = ("svg", "png", "json")
-# the stylize parameters every job has, in output-name order after palette, faces and method
-CORE = ("method", "faces", "palette", "colors", "stat", "seed", "size", "palette_match", "detail", "subject")
+CORE = STYLIZE_PARAMETERS  # the stylize parameters every job has
 DEFAULTS = {
     "method": "alps",
     "faces": None,
