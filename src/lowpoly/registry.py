@@ -26,6 +26,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .errors import InputError
+from .options import with_default
 
 
 class Registry(dict):
@@ -40,10 +41,11 @@ class Registry(dict):
         self.order = order  # names listed first, in this order, whenever they are registered
 
     def register(self, name: str, summary: str, options=(), **extra: Any):
-        """Decorator: register the function as entry `name`."""
+        """Decorator: register the function as entry `name`; an `Option` declared without a default takes the
+        function's default for its keyword (`lowpoly.options.with_default`)."""
 
         def wrap(fn):
-            self.add(self.entry(name, fn, summary, tuple(options), **extra))
+            self.add(self.entry(name, fn, summary, tuple(with_default(o, fn) for o in options), **extra))
             return fn
 
         return wrap

@@ -176,8 +176,7 @@ CUT_COLOR = Option(
     "--cut-color",
     "cut_color",
     _color,
-    "#ff0000",
-    "stroke color of cut lines (laser: red = cut)",
+    help="stroke color of cut lines (laser: red = cut)",
     metavar="HEX",
 )
 
@@ -187,11 +186,10 @@ OPTIONS = (
         "--engrave-color",
         "engrave_color",
         _color,
-        "#0000ff",
-        "color of engraved piece numbers",
+        help="color of engraved piece numbers",
         metavar="HEX",
     ),
-    Option("--no-numbers", "no_numbers", None, False, "leave out the piece numbers", action="store_true"),
+    Option("--no-numbers", "no_numbers", None, help="leave out the piece numbers", action="store_true"),
 )
 
 

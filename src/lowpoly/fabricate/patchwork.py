@@ -45,7 +45,7 @@ from .registry import register
 
 PAGES = {"a4": (210.0, 297.0), "letter": (215.9, 279.4)}
 # the PDF page size, an option of patchwork and crochet alike
-PAGE = Option("--page", "page", str, "a4", "patchwork/crochet: PDF page size", choices=tuple(PAGES))
+PAGE = Option("--page", "page", str, help="patchwork/crochet: PDF page size", choices=tuple(PAGES))
 PDF_MARGIN_MM = 10.0
 SEAM_MM = 6.35  # 1/4 inch
 
@@ -451,16 +451,13 @@ def write(pp: PatchworkPlan, folder: Path, page: str = "a4", overlap_mm: float =
 
 
 OPTIONS = (
-    Option(
-        "--seam-mm", "seam_mm", float, SEAM_MM, "patchwork: seam allowance (1/4 in = 6.35 mm)", metavar="MM"
-    ),
+    Option("--seam-mm", "seam_mm", float, help="patchwork: seam allowance (1/4 in = 6.35 mm)", metavar="MM"),
     PAGE,
     Option(
         "--overlap-mm",
         "overlap_mm",
         float,
-        15.0,
-        "patchwork: overlap of neighbouring template pages",
+        help="patchwork: overlap of neighbouring template pages",
         metavar="MM",
     ),
 )

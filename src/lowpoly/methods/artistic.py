@@ -397,21 +397,20 @@ def _check(eta, lam, iterations, noise, saturation, points, max_constrained):
     "Gai & Wang: Edge Drawing constraints, saliency split, flow-field CVT, constrained Delaunay",
     options=(
         Option(
-            "--eta", "eta", float, 0.02, "η: sampling interval L_i = η(W+H), also the longest edge segment"
+            "--eta", "eta", float, help="η: sampling interval L_i = η(W+H), also the longest edge segment"
         ),
-        Option("--lambda", "lam", float, 0.7, "λ: share of the free points in the salient region"),
-        Option("--iterations", "iterations", int, 10, "Lloyd iterations of the flow-weighted CVT"),
-        Option("--noise", "noise", float, 3.0, "lightness noise amplitude in L* units (< 10; 0: off)"),
-        Option("--saturation", "saturation", float, 1.15, "chroma factor after coloring (1: off)"),
+        Option("--lambda", "lam", float, help="λ: share of the free points in the salient region"),
+        Option("--iterations", "iterations", int, help="Lloyd iterations of the flow-weighted CVT"),
+        Option("--noise", "noise", float, help="lightness noise amplitude in L* units (< 10; 0: off)"),
+        Option("--saturation", "saturation", float, help="chroma factor after coloring (1: off)"),
         Option(
             "--points",
             "points",
             int,
-            None,
-            "total points N instead of --faces; 0: the paper's N = ⌊W/L_i⌋·⌊H/L_i⌋",
+            help="total points N instead of --faces; 0: the paper's N = ⌊W/L_i⌋·⌊H/L_i⌋",
             metavar="N",
         ),
-        Option("--max-constrained", "max_constrained", float, 0.5, "largest share of faces for edge points"),
+        Option("--max-constrained", "max_constrained", float, help="largest share of faces for edge points"),
     ),
     faces_optional=True,
     default_stat="band",

@@ -54,9 +54,9 @@ def delaunay_mesh(
     "weighted random points + border points, Delaunay, face colors (fast baseline)",
     options=(
         Option(
-            "--edge-weight", "edge_weight", float, 0.5, "share of edge strength vs saliency in the density"
+            "--edge-weight", "edge_weight", float, help="share of edge strength vs saliency in the density"
         ),
-        Option("--floor", "floor", float, 0.15, "uniform share of the density, so flat areas get points"),
+        Option("--floor", "floor", float, help="uniform share of the density, so flat areas get points"),
     ),
 )
 def run(image, faces, rng, progress, edge_weight=0.5, floor=0.15):

@@ -34,33 +34,30 @@ STEPS = 120
     "fit",
     "thinning's mesh with positions and edges fitted to the photo, colors solved per face (faithful)",
     options=(
-        Option("--steps", "steps", int, STEPS, "gradient steps on the vertex positions", metavar="N"),
+        Option("--steps", "steps", int, help="gradient steps on the vertex positions", metavar="N"),
         Option(
             "--seconds",
             "seconds",
             float,
-            None,
-            "stop the steps once the run has taken this many seconds (the colors are still solved)",
+            help="stop the steps once the run has taken this many seconds (the colors are still solved)",
             metavar="S",
         ),
         Option(
             "--solve",
             "solve",
             str,
-            "lsq",
-            "final face colors: least squares with the render's coverage, or the mean of the covered pixels",
+            help="final face colors: least squares with the render's coverage, or the mean of the covered pixels",
             choices=SOLVES,
         ),
         Option(
-            "--min-angle", "min_angle", float, 2.0, "no face gets sharper than this (degrees)", metavar="DEG"
+            "--min-angle", "min_angle", float, help="no face gets sharper than this (degrees)", metavar="DEG"
         ),
-        Option("--no-flips", "flips", None, True, "no error-lowering edge flips", action="store_false"),
+        Option("--no-flips", "flips", None, help="no error-lowering edge flips", action="store_false"),
         Option(
             "--superpixels",
             "n_superpixels",
             int,
-            3000,
-            "SLIC superpixels of the starting `thinning` mesh",
+            help="SLIC superpixels of the starting `thinning` mesh",
             metavar="N",
         ),
     ),

@@ -95,8 +95,7 @@ def gh98_mesh(
             "--color-scale",
             "color_scale",
             float,
-            COLOR_SCALE,
-            "weight of color against position in the quadrics (color range = this many px)",
+            help="weight of color against position in the quadrics (color range = this many px)",
         ),
     ),
 )

@@ -432,22 +432,20 @@ def plain_overlaps(image: np.ndarray, faces: int, rng: np.random.Generator, **op
     "Stylized Image Triangulation (Lawonn & Günther 2019): gradient descent on the color error, "
     "splits, flips",
     options=(
-        Option("--iterations", "iterations", int, 80, "gradient-descent steps"),
-        Option("--step", "step", float, 3.0, "vertex move per step (95th percentile), in pixels"),
-        Option("--smooth", "smooth", float, 0.02, "weight of the Laplacian regularizer against needles"),
+        Option("--iterations", "iterations", int, help="gradient-descent steps"),
+        Option("--step", "step", float, help="vertex move per step (95th percentile), in pixels"),
+        Option("--smooth", "smooth", float, help="weight of the Laplacian regularizer against needles"),
         Option(
             "--tolerance",
             "tolerance",
             float,
-            None,
-            "split faces whose squared color error exceeds this first (default: mean start error)",
+            help="split faces whose squared color error exceeds this first (default: mean start error)",
         ),
         Option(
             "--flips",
             "flips",
             str,
-            "energy",
-            "edge flips: energy (lower color error, the paper's look) or delaunay (fairer triangles)",
+            help="edge flips: energy (lower color error, the paper's look) or delaunay (fairer triangles)",
             choices=("energy", "delaunay"),
         ),
     ),
