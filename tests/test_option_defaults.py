@@ -73,3 +73,18 @@ def test_an_option_with_no_default_anywhere_is_refused_at_registration(fn):
     assert "t" not in reg
     with pytest.raises(TypeError, match="has no default"):
         with_default(Option("--gap-mm", "gap_mm"), fn)
+
+
+def test_a_batch_job_without_export_settings_writes_what_save_writes_by_default():
+    from lowpoly.batching.jobs import make_jobs
+    from lowpoly.batching.worker import run_job
+    from lowpoly.export.svg import dumps
+    from lowpoly.pipeline import stylize
+
+    sweeps = {"method": ["delaunay"], "faces": [16], "size": [32], "palette": ["slowly"]}
+    for export, seams in (({"formats": ["svg"]}, True), ({"formats": ["svg"], "seams": False}, False)):
+        (job,) = make_jobs(["example:astronaut"], sweeps, export=export)
+        result = run_job(job, None)
+        assert result["status"] == "ok", result["error"]
+        mesh = stylize("example:astronaut", **job.params)
+        assert result["files"][f"{job.key}.svg"] == dumps(mesh, seams=seams)

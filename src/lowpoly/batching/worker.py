@@ -97,6 +97,10 @@ def run_job(job, out_dir: str | None, image_bytes: bytes | None = None) -> dict:
         shutil.rmtree(stage, ignore_errors=True)
 
 
+# a job's export setting → `lowpoly.export.save`'s keyword
+_SAVE_SETTINGS = {"seams": "seams", "png_width": "width", "svg_width_mm": "width_mm"}
+
+
 def _produce(job, stage: Path, image_bytes: bytes | None) -> dict:
     """Stylize and write every output of `job` into `stage`; the metrics."""
     from ..export import save
@@ -122,12 +126,12 @@ def _produce(job, stage: Path, image_bytes: bytes | None) -> dict:
         params["palette"] = job.palette
     mesh = stylize(image, **params)
     ex = job.export
+    # only the settings the job gives: `save` (the svg and png writers) holds their defaults
+    settings = {arg: ex[key] for key, arg in _SAVE_SETTINGS.items() if key in ex}
     for f in ex.get("formats", ()):
         out = stage / f"{job.key}.{f}"
         out.parent.mkdir(parents=True, exist_ok=True)
-        save(
-            mesh, out, seams=ex.get("seams", True), width=ex.get("png_width"), width_mm=ex.get("svg_width_mm")
-        )
+        save(mesh, out, **settings)
     if ex.get("fabricate"):
         from ..fabricate import fabricate
 
