@@ -88,3 +88,15 @@ def test_a_batch_job_without_export_settings_writes_what_save_writes_by_default(
         assert result["status"] == "ok", result["error"]
         mesh = stylize("example:astronaut", **job.params)
         assert result["files"][f"{job.key}.svg"] == dumps(mesh, seams=seams)
+
+
+def test_the_guidance_options_take_their_defaults_from_sds_config():
+    from lowpoly.optimize.config import SDSConfig
+    from lowpoly.optimize.factory import GUIDANCE_OPTIONS
+    from lowpoly.optimize.sds import SDSConfig as FromSds
+
+    assert FromSds is SDSConfig  # still importable where it was
+    defaults = {o.dest: o.default for o in GUIDANCE_OPTIONS}
+    assert defaults["cfg_scale"] == SDSConfig().guidance_scale
+    assert defaults["controlnet_scale"] == SDSConfig().controlnet_scale
+    assert defaults["sds_size"] == SDSConfig().size

@@ -1,6 +1,6 @@
 """The optimizer's settings, without torch (a method's options and the CLI read their defaults from here
-without loading it): `Weights` of the loss terms (Eq. 5) and `OptimizeConfig` for
-`lowpoly.optimize.optimizer.optimize`.
+without loading it): `Weights` of the loss terms (Eq. 5), `OptimizeConfig` for
+`lowpoly.optimize.optimizer.optimize` and `SDSConfig` for score distillation (`lowpoly.optimize.sds`).
 
 Examples
 --------
@@ -61,3 +61,36 @@ class OptimizeConfig:
     refine_steps: int = 0
     refine_fairness: float = 0.905
     sharpen: float = 1.0
+
+
+@dataclass
+class SDSConfig:
+    """Score-distillation settings (SD-πXL's defaults); `lowpoly.optimize.sds` uses them, the CLI flags read
+    their defaults from here (no torch needed).
+
+    guidance_scale : classifier-free guidance scale s.
+    t_min, t_max, t_max_end, anneal : t ~ U[t_min, t_max(step)] as fractions of the training timesteps;
+        t_max falls linearly from `t_max` to `t_max_end` over the first `anneal` share of the steps.
+    weighting : 'one-minus-alpha' (w(t) = 1 − ᾱ_t) or 'constant' (w = 1).
+    controlnet_scale : ControlNet conditioning scale (SD-πXL's for its depth ControlNet).
+    size : longer side of the image the diffusion model sees (None: the model's native size).
+    grayscale_p, hflip_p, perspective_p, perspective_scale : the augmentations; `augment` turns them off.
+    negative_prompt : the unconditional text of CFG.
+    grad_scale : a factor on the gradient g.
+    """
+
+    guidance_scale: float = 40.0
+    t_min: float = 0.02
+    t_max: float = 0.98
+    t_max_end: float = 0.8
+    anneal: float = 0.5
+    weighting: str = "one-minus-alpha"
+    controlnet_scale: float = 0.15
+    size: int | None = None
+    augment: bool = True
+    grayscale_p: float = 0.2
+    hflip_p: float = 0.5
+    perspective_p: float = 0.5
+    perspective_scale: float = 0.3
+    negative_prompt: str = ""
+    grad_scale: float = 1.0

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..options import Option
+from .config import SDSConfig
 
 KINDS = ("image", "sds", "image+sds")
 
@@ -71,13 +72,19 @@ GUIDANCE_OPTIONS = (
         "transformers depth-estimation model (DPT, Depth Anything) run on the input",
         metavar="PATH",
     ),
-    Option("--cfg", "cfg_scale", float, 40.0, "classifier-free guidance scale"),
-    Option("--controlnet-scale", "controlnet_scale", float, 0.15, "ControlNet conditioning scale"),
+    Option("--cfg", "cfg_scale", float, SDSConfig.guidance_scale, "classifier-free guidance scale"),
+    Option(
+        "--controlnet-scale",
+        "controlnet_scale",
+        float,
+        SDSConfig.controlnet_scale,
+        "ControlNet conditioning scale",
+    ),
     Option(
         "--sds-size",
         "sds_size",
         int,
-        None,
+        SDSConfig.size,
         "image side the diffusion model sees (None: its own)",
         metavar="PX",
     ),
@@ -215,7 +222,6 @@ def guidance_plan(
             raise InputError(f"`{name}` must be a number >= 0, got {w!r}")
     _check_device(device)
     from ..models import load_diffusion
-    from .sds import SDSConfig
 
     cfg = config or SDSConfig()
     if cfg.size is not None and (not isinstance(cfg.size, int) or cfg.size < 8):
@@ -243,8 +249,6 @@ def guidance_options(image, options: dict, rng) -> dict:
                 f"{', '.join(extra)}: for `guidance_kind` sds or image+sds (add `guidance_kind` sds)"
             )
         return opts
-    from .sds import SDSConfig
-
     d = {o.dest: o.default for o in _SDS_ONLY}
     d.update({k: v for k, v in given.items() if v is not None})
     cfg = SDSConfig(
