@@ -27,6 +27,7 @@ from .color.palette import parse_palette
 from .errors import InputError, MeshError
 from .mesh import Mesh
 from .methods.alps_config import AlpsConfig
+from .optimize.config import SDSConfig
 from .options import DEFAULT_FACES, DEFAULT_SIZE
 
 DEFAULT_PALETTE = "pico-8"
@@ -184,10 +185,18 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--refine-steps", type=int, default=refine, help=f"argmax refinement steps (default {refine})"
     )
-    p.add_argument("--cfg", type=float, default=40.0, help="classifier-free guidance scale (default 40)")
-    p.add_argument("--negative-prompt", default="", metavar="TEXT", help="unconditional text of CFG")
+    sds = SDSConfig()
     p.add_argument(
-        "--sds-size", type=int, default=None, metavar="PX", help="side the model sees (default: its own)"
+        "--cfg",
+        type=float,
+        default=sds.guidance_scale,
+        help=f"classifier-free guidance scale (default {sds.guidance_scale:g})",
+    )
+    p.add_argument(
+        "--negative-prompt", default=sds.negative_prompt, metavar="TEXT", help="unconditional text of CFG"
+    )
+    p.add_argument(
+        "--sds-size", type=int, default=sds.size, metavar="PX", help="side the model sees (default: its own)"
     )
     p.add_argument("--no-augment", action="store_true", help="no render augmentations")
     p.add_argument("--device", default="cpu", help="torch device: cpu or cuda (fp16 on CUDA)")
@@ -199,7 +208,6 @@ def add_parser(sub) -> None:
 
 def _cmd_generate(args) -> int:
     from . import export
-    from .optimize.sds import SDSConfig
 
     for o in args.output:
         export.check_writable(o)
