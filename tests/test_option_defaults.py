@@ -90,9 +90,9 @@ def test_a_batch_job_without_export_settings_writes_what_save_writes_by_default(
         assert result["files"][f"{job.key}.svg"] == dumps(mesh, seams=seams)
 
 
-def test_the_guidance_options_take_their_defaults_from_sds_config():
+def test_the_guidance_options_take_their_defaults_from_sds_config_and_guidance_plan():
     from lowpoly.optimize.config import SDSConfig
-    from lowpoly.optimize.factory import GUIDANCE_OPTIONS
+    from lowpoly.optimize.factory import GUIDANCE_OPTIONS, guidance_plan
     from lowpoly.optimize.sds import SDSConfig as FromSds
 
     assert FromSds is SDSConfig  # still importable where it was
@@ -100,3 +100,6 @@ def test_the_guidance_options_take_their_defaults_from_sds_config():
     assert defaults["cfg_scale"] == SDSConfig().guidance_scale
     assert defaults["controlnet_scale"] == SDSConfig().controlnet_scale
     assert defaults["sds_size"] == SDSConfig().size
+    plan = inspect.signature(guidance_plan).parameters
+    for dest in ("sds_weight", "image_weight"):
+        assert defaults[dest] == plan[dest].default

@@ -24,12 +24,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..options import Option
+from ..options import Option, with_default
 from .config import SDSConfig
 
 KINDS = ("image", "sds", "image+sds")
 
-GUIDANCE_OPTIONS = (
+# the `--guidance` flags; `GUIDANCE_OPTIONS` (below `guidance_plan`) are these with its defaults filled in
+_GUIDANCE_FLAGS = (
     Option(
         "--guidance",
         "guidance_kind",
@@ -89,14 +90,13 @@ GUIDANCE_OPTIONS = (
         metavar="PX",
     ),
     Option(
-        "--sds-weight", "sds_weight", float, 1.0, "image+sds: SDS gradient strength relative to the image's"
+        "--sds-weight", "sds_weight", float, help="image+sds: SDS gradient strength relative to the image's"
     ),
-    Option("--image-weight", "image_weight", float, 1.0, "image+sds: weight of the image guidance"),
+    Option("--image-weight", "image_weight", float, help="image+sds: weight of the image guidance"),
     Option(
         "--no-augment", "no_augment", None, False, "SDS without render augmentations", action="store_true"
     ),
 )
-_SDS_ONLY = [o for o in GUIDANCE_OPTIONS if o.dest != "guidance_kind"]
 
 
 @dataclass
@@ -234,6 +234,11 @@ def guidance_plan(
         )
     meta = {"guidance": kind, "prompt": prompt, "model": str(model), "controlnet": controlnet}
     return GuidancePlan(kind, models, str(prompt), d, cfg, image_weight, sds_weight, seed, meta)
+
+
+# `sds_weight` and `image_weight` default to `guidance_plan`'s keywords (written once, there)
+GUIDANCE_OPTIONS = tuple(with_default(o, guidance_plan) for o in _GUIDANCE_FLAGS)
+_SDS_ONLY = [o for o in GUIDANCE_OPTIONS if o.dest != "guidance_kind"]
 
 
 def guidance_options(image, options: dict, rng) -> dict:
