@@ -24,11 +24,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..options import Option
+from ..options import Option, with_default
+from .config import SDSConfig
 
 KINDS = ("image", "sds", "image+sds")
 
-GUIDANCE_OPTIONS = (
+# the `--guidance` flags; `GUIDANCE_OPTIONS` (below `guidance_plan`) are these with its defaults filled in
+_GUIDANCE_FLAGS = (
     Option(
         "--guidance",
         "guidance_kind",
@@ -71,25 +73,30 @@ GUIDANCE_OPTIONS = (
         "transformers depth-estimation model (DPT, Depth Anything) run on the input",
         metavar="PATH",
     ),
-    Option("--cfg", "cfg_scale", float, 40.0, "classifier-free guidance scale"),
-    Option("--controlnet-scale", "controlnet_scale", float, 0.15, "ControlNet conditioning scale"),
+    Option("--cfg", "cfg_scale", float, SDSConfig.guidance_scale, "classifier-free guidance scale"),
+    Option(
+        "--controlnet-scale",
+        "controlnet_scale",
+        float,
+        SDSConfig.controlnet_scale,
+        "ControlNet conditioning scale",
+    ),
     Option(
         "--sds-size",
         "sds_size",
         int,
-        None,
+        SDSConfig.size,
         "image side the diffusion model sees (None: its own)",
         metavar="PX",
     ),
     Option(
-        "--sds-weight", "sds_weight", float, 1.0, "image+sds: SDS gradient strength relative to the image's"
+        "--sds-weight", "sds_weight", float, help="image+sds: SDS gradient strength relative to the image's"
     ),
-    Option("--image-weight", "image_weight", float, 1.0, "image+sds: weight of the image guidance"),
+    Option("--image-weight", "image_weight", float, help="image+sds: weight of the image guidance"),
     Option(
         "--no-augment", "no_augment", None, False, "SDS without render augmentations", action="store_true"
     ),
 )
-_SDS_ONLY = [o for o in GUIDANCE_OPTIONS if o.dest != "guidance_kind"]
 
 
 @dataclass
@@ -215,7 +222,6 @@ def guidance_plan(
             raise InputError(f"`{name}` must be a number >= 0, got {w!r}")
     _check_device(device)
     from ..models import load_diffusion
-    from .sds import SDSConfig
 
     cfg = config or SDSConfig()
     if cfg.size is not None and (not isinstance(cfg.size, int) or cfg.size < 8):
@@ -228,6 +234,11 @@ def guidance_plan(
         )
     meta = {"guidance": kind, "prompt": prompt, "model": str(model), "controlnet": controlnet}
     return GuidancePlan(kind, models, str(prompt), d, cfg, image_weight, sds_weight, seed, meta)
+
+
+# `sds_weight` and `image_weight` default to `guidance_plan`'s keywords (written once, there)
+GUIDANCE_OPTIONS = tuple(with_default(o, guidance_plan) for o in _GUIDANCE_FLAGS)
+_SDS_ONLY = [o for o in GUIDANCE_OPTIONS if o.dest != "guidance_kind"]
 
 
 def guidance_options(image, options: dict, rng) -> dict:
@@ -243,8 +254,6 @@ def guidance_options(image, options: dict, rng) -> dict:
                 f"{', '.join(extra)}: for `guidance_kind` sds or image+sds (add `guidance_kind` sds)"
             )
         return opts
-    from .sds import SDSConfig
-
     d = {o.dest: o.default for o in _SDS_ONLY}
     d.update({k: v for k, v in given.items() if v is not None})
     cfg = SDSConfig(
