@@ -3,7 +3,7 @@
 import numpy as np
 
 from lowpoly.mesh import Mesh
-from lowpoly.plan.islands import _pieces, merge_islands
+from lowpoly.plan.islands import merge_islands, pieces
 from lowpoly.triangulate import delaunay
 
 
@@ -48,7 +48,7 @@ def test_a_large_piece_stays_and_every_piece_left_is_large_or_kept():
     out = merge_islands(m, idx, passes=10)
     assert (out[big] == 3).all()
     assert set(np.unique(out)) <= set(np.unique(idx))  # colors only from the input
-    piece, size = _pieces(m.edge_faces, out, m.n_faces)
+    piece, size = pieces(m.edge_faces, out, m.n_faces)
     ef = m.edge_faces[m.edge_faces[:, 1] >= 0]
     for p in np.flatnonzero(size <= 3):  # no island is left: a small piece borders no larger one
         around = [size[piece[b if piece[a] == p else a]] for a, b in ef if (piece[a] == p) != (piece[b] == p)]

@@ -22,8 +22,9 @@ import numpy as np
 ISLAND_FACES = 3  # a same-colored piece of at most this many faces is an island (a stray shard)
 
 
-def _pieces(ef: np.ndarray, index: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """(F,) piece label of each face (connected faces of one color) and (P,) faces per piece."""
+def pieces(ef: np.ndarray, index: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) piece label of each face — the connected set of faces of its color, through the shared edges
+    `ef` (`Mesh.edge_faces`) — and (P,) faces per piece."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
@@ -49,7 +50,7 @@ def merge_islands(
     length = np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)
     n_colors = int(index.max()) + 1
     for _ in range(passes):
-        piece, size = _pieces(ef, index, mesh.n_faces)
+        piece, size = pieces(ef, index, mesh.n_faces)
         cross = piece[a] != piece[b]
         bigger = np.zeros(len(size), np.int64)  # the largest piece each piece borders
         np.maximum.at(bigger, piece[a][cross], size[piece[b]][cross])

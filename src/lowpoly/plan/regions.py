@@ -143,13 +143,12 @@ def segment(
         sel = fg == inside
         if not sel.any():
             continue
+        x = flat[sel]
         if inside:  # the subject's parts follow its own edges; the background is a few color clusters
             lab_k = subject_parts(lab, subject, k, min_area, most=MOST_PARTS * k, strong=STRONG_EDGE)[subject]
-            centers = np.stack([flat[sel][lab_k == c].mean(axis=0) for c in range(int(lab_k.max()) + 1)])
+            centers = np.stack([x[lab_k == c].mean(axis=0) for c in range(int(lab_k.max()) + 1)])
         else:
-            lab_k, centers = _kmeans(flat[sel], k, seed)
-        if not inside:
-            lab_k, centers = _calm(flat[sel], lab_k, centers)
+            lab_k, centers = _calm(x, *_kmeans(x, k, seed))
         labels[sel] = lab_k + sum(len(c) for c, _ in parts)
         parts.append((centers, inside))
     n = sum(len(c) for c, _ in parts)

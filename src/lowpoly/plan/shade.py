@@ -23,6 +23,7 @@ import numpy as np
 
 from ..color.space import srgb_to_oklab
 from .assign import CHROMA_WEIGHT, HUE_WEIGHT, chroma_hue2
+from .islands import pieces
 
 FAMILY = 0.12  # largest chroma-and-hue difference (weighted Oklab) between two tones of one ramp
 RAMP_STEP = (0.04, 0.32)  # lightness difference a ramp neighbour may have from its color
@@ -58,18 +59,6 @@ def _face_stats(ids: np.ndarray, lightness: np.ndarray, n: int) -> tuple[np.ndar
     return total / np.maximum(count, 1), count
 
 
-def _parts(mesh, index: np.ndarray) -> np.ndarray:
-    """(F,) label of each face's part: the connected set of faces of its color (through shared edges)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    ef = mesh.edge_faces
-    a, b = ef[:, 0], ef[:, 1]
-    same = (b >= 0) & (index[a] == index[np.maximum(b, 0)])
-    g = coo_matrix((np.ones(int(same.sum())), (a[same], b[same])), shape=(mesh.n_faces,) * 2)
-    return connected_components(g, directed=False)[1]
-
-
 def shade(
     mesh,
     index: np.ndarray,
@@ -88,7 +77,7 @@ def shade(
     h, w = image.shape[:2]
     lum = srgb_to_oklab(np.clip(image, 0, 1).astype(np.float64))[..., 0]
     light, count = _face_stats(face_ids(mesh, w, h), lum, mesh.n_faces)
-    parts = _parts(mesh, index)
+    parts = pieces(mesh.edge_faces, index, mesh.n_faces)[0]  # each face's part: its connected color
     n_parts = int(parts.max()) + 1
     wsum = np.bincount(parts, weights=count, minlength=n_parts)
     part_light = np.bincount(parts, weights=count * light, minlength=n_parts) / np.maximum(wsum, 1)
