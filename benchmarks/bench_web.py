@@ -53,6 +53,22 @@ def _stats(rows, key):
     return round(statistics.median(v), 1), round(float(np.percentile(v, 90)), 1)
 
 
+TIMES = ["p90 ms", "max ms", ">= 100 ms", "fetch ms", "server ms", "draw+paint ms"]  # after the median
+
+
+def _times(got) -> list:
+    """A table row's redraw times of the redraws `got`: median, then the `TIMES` columns."""
+    total = [r["total_ms"] for r in got]
+    return [
+        *_stats(got, "total_ms"),
+        round(max(total), 1),
+        sum(t >= 100 for t in total),
+        _stats(got, "fetch_ms")[0],
+        _stats(got, "server_ms")[0],
+        _stats(got, "draw_ms")[0],
+    ]
+
+
 def _astronaut_page(b, base: str):
     """A page of the app at `base` with the astronaut ranked and the borkfest palette chosen."""
     pg = b.new_page(viewport={"width": 1360, "height": 860})
@@ -75,19 +91,7 @@ def redraws(base: str, moves: int, shots: Path | None) -> str:
         for faces, label in ((200, "200"), (1000, "1000"), (3000, "3000")):
             got = [_move(pg, faces + 2 * i) for i in range(moves)]
             load = os.getloadavg()[0]
-            rows.append(
-                [
-                    label,
-                    len(got),
-                    *_stats(got, "total_ms"),
-                    round(max(r["total_ms"] for r in got), 1),
-                    sum(r["total_ms"] >= 100 for r in got),
-                    _stats(got, "fetch_ms")[0],
-                    _stats(got, "server_ms")[0],
-                    _stats(got, "draw_ms")[0],
-                    round(load, 1),
-                ]
-            )
+            rows.append([label, len(got), *_times(got), round(load, 1)])
         if shots:
             _move(pg, 1000)
             pg.eval_on_selector("#contrast", "el => { el.value = 8; el.dispatchEvent(new Event('input')); }")
@@ -95,19 +99,7 @@ def redraws(base: str, moves: int, shots: Path | None) -> str:
             pg.screenshot(path=str(shots / "web-thinning.png"))
             _screens(pg, shots)
         b.close()
-    head = [
-        "faces",
-        "moves",
-        "redraw median ms",
-        "p90 ms",
-        "max ms",
-        ">= 100 ms",
-        "fetch ms",
-        "server ms",
-        "draw+paint ms",
-        "load avg",
-    ]
-    return table(head, rows)
+    return table(["faces", "moves", "redraw median ms", *TIMES, "load avg"], rows)
 
 
 def _screens(pg, shots: Path) -> None:
@@ -177,34 +169,11 @@ def compare(ref: str, moves: int, rounds: int) -> str:
                     got[name] += [_move(pg, 1000 + 2 * ((r * moves + i) % 50)) for i in range(moves)]
                 loads.append(os.getloadavg()[0])
             b.close()
-    rows = []
-    for name, rs in got.items():
-        total = [x["total_ms"] for x in rs]
-        rows.append(
-            [
-                name,
-                len(rs),
-                round(statistics.median(total), 1),
-                round(float(np.percentile(total, 90)), 1),
-                round(max(total), 1),
-                sum(t >= 100 for t in total),
-                _stats(rs, "fetch_ms")[0],
-                _stats(rs, "server_ms")[0],
-                _stats(rs, "draw_ms")[0],
-            ]
-        )
-    head = [
-        "code",
-        "redraws",
-        "median ms",
-        "p90 ms",
-        "max ms",
-        ">= 100 ms",
-        "fetch ms",
-        "server ms",
-        "draw+paint ms",
-    ]
-    return table(head, rows) + f"\n\nload average during the run: {min(loads):.1f}–{max(loads):.1f}\n"
+    rows = [[name, len(rs), *_times(rs)] for name, rs in got.items()]
+    return (
+        table(["code", "redraws", "median ms", *TIMES], rows)
+        + f"\n\nload average during the run: {min(loads):.1f}–{max(loads):.1f}\n"
+    )
 
 
 def _subject(pg) -> None:

@@ -29,23 +29,25 @@ def gallery_images() -> dict[str, str]:
     return {n: f"example:{n}" for n in FALLBACK}
 
 
+PALETTES = [
+    "bootleg-by-pixelshift",
+    "borkfest",
+    "eulbink",
+    "imperial",
+    "mushroom",
+    "neon-space",
+    "sirens-at-night",
+    "slowly",
+]  # the 8 ALPS palettes, in the order the blind judging pairs them with the sorted photos
+
+
 def gallery_palettes() -> dict[str, list[str]]:
     """name → hex list (the 8 ALPS palettes; they are also built into lowpoly under these names)."""
     if have_gallery():
         return json.loads((GALLERY / "palettes.json").read_text())
     from lowpoly.color.palette import builtin_palettes
 
-    names = [
-        "bootleg-by-pixelshift",
-        "borkfest",
-        "eulbink",
-        "imperial",
-        "mushroom",
-        "neon-space",
-        "sirens-at-night",
-        "slowly",
-    ]
-    return {n: builtin_palettes()[n].hex for n in names}
+    return {n: builtin_palettes()[n].hex for n in PALETTES}
 
 
 def alps_result(image: str, palette: str) -> Path | None:

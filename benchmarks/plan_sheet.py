@@ -16,22 +16,12 @@ import cv2
 import numpy as np
 from PIL import Image, ImageDraw
 
-from benchmarks.common import alps_result, gallery_images
+from benchmarks.common import PALETTES, alps_result, gallery_images
 from lowpoly import stylize
 from lowpoly.export.svg import load
 from lowpoly.image import load_image
 from lowpoly.render import render
 
-JUDGED = [
-    "bootleg-by-pixelshift",
-    "borkfest",
-    "eulbink",
-    "imperial",
-    "mushroom",
-    "neon-space",
-    "sirens-at-night",
-    "slowly",
-]  # the judging pairs: photo i (sorted) takes JUDGED[2i % 8] and JUDGED[(2i + 1) % 8]
 TILE = 176
 LABELS = ["photo", "color plan", "ours (default)", "ALPS (paper's result)"]
 
@@ -41,11 +31,11 @@ def _tile(img: np.ndarray) -> np.ndarray:
 
 
 def row(path: str, name: str, palette: str) -> np.ndarray:
+    img = load_image(path)
     with tempfile.TemporaryDirectory() as tmp:
         plan = Path(tmp) / "plan.png"
-        mesh = stylize(path, palette=palette, plan_out=plan)
+        mesh = stylize(img, palette=palette, plan_out=plan)
         plan_img = load_image(plan)
-    img = load_image(path)
     svg = alps_result(name, palette)
     ref = render(load(svg), 512, 512) if svg is not None else np.ones_like(img)
     return np.concatenate([_tile(t) for t in (img, plan_img, render(mesh), ref)], axis=1)
@@ -53,7 +43,8 @@ def row(path: str, name: str, palette: str) -> np.ndarray:
 
 def sheet(columns: int = 2) -> Image.Image:
     images = gallery_images()
-    rows = [row(images[n], n, JUDGED[(2 * i) % 8]) for i, n in enumerate(sorted(images))]
+    # photo i (sorted) is judged with PALETTES[2i % 8] and PALETTES[(2i + 1) % 8]: the first of the two
+    rows = [row(images[n], n, PALETTES[(2 * i) % 8]) for i, n in enumerate(sorted(images))]
     per = (len(rows) + columns - 1) // columns
     blank = np.ones_like(rows[0])
     cols = []
