@@ -176,3 +176,51 @@ def test_method_fit_refuses_bad_options(bad):
 @given(cases(methods=("fit",)), st.integers(0, 4))
 def test_fit_any_input_gives_a_valid_mesh_or_a_clear_refusal(case, steps):
     _check({**case, "steps": steps})
+
+
+def _brute_sums(tri, img):
+    """Pixel-centre count and squared error about the mean of a triangle (any orientation)."""
+    h, w = img.shape[:2]
+    py, px = np.mgrid[0:h, 0:w] + 0.5
+    (x0, y0), (x1, y1), (x2, y2) = tri
+    t = tri if (x1 - x0) * (y2 - y0) > (y1 - y0) * (x2 - x0) else tri[[0, 2, 1]]
+    inside = _inside(t, px, py)
+    x = img[inside].astype(np.float64)
+    return inside.sum(), float(((x - x.mean(0)) ** 2).sum()) if len(x) else 0.0
+
+
+def test_triangle_sums_equal_the_brute_force_ones():
+    from lowpoly.optimize.fit import _prefix_sums, _triangle_sums
+
+    rng = np.random.default_rng(7)
+    img = rng.random((30, 40, 3))
+    tri = rng.uniform(-4.3, 44.1, (200, 3, 2))  # partly outside the image, both orientations
+    cnt, sse = _triangle_sums(tri, *_prefix_sums(img))
+    for t, c, s in zip(tri, cnt, sse, strict=True):
+        bc, bs = _brute_sums(t, img)
+        assert c == bc and s == pytest.approx(bs, abs=1e-8)
+
+
+def test_relocation_moves_vertices_to_the_detail_and_lowers_the_error_exactly():
+    """Vertices spread evenly over an image whose detail is all in one corner: the moves go there; with
+    ``accept=1`` the pixel-centre error about the faces' means falls (each move is taken only when its exact
+    gain beats its exact cost, and the moves touch disjoint faces)."""
+    from lowpoly.optimize.fit import _prefix_sums, _triangle_sums
+
+    m = _mesh(n=40, size=48, seed=3)
+    rng = np.random.default_rng(3)
+    img = np.full((48, 48, 3), 0.5, np.float32)
+    img[:16, :16] = rng.random((16, 16, 3))  # all the detail in the top-left corner
+    out = relocate(m, img, 8, accept=1.0)
+    assert out.n_faces == m.n_faces and out.is_valid()
+
+    sums = _prefix_sums(img.astype(np.float64))
+
+    def sse(mesh):
+        return _triangle_sums(mesh.vertices[mesh.faces].astype(np.float64), *sums)[1].sum()
+
+    assert sse(out) < sse(m)
+    corner = lambda mesh: int(((mesh.vertices < 16).all(1)).sum())  # noqa: E731
+    assert corner(out) > corner(m)
+    default = relocate(m, img, 8)  # the default also takes moves that pay half their cost at once
+    assert default.n_faces == m.n_faces and default.is_valid() and corner(default) >= corner(out)

@@ -2,7 +2,8 @@
 
 `thinning`'s mesh (mean colors) → vertex positions optimized against the photo itself through ALPS'
 differentiable rasterizer and no-inversion line search, every face's color solved in closed form at each
-step, error-lowering edge flips every few steps → the colors solved for the final render (least squares
+step, error-lowering edge flips every few steps, vertices moved from where they are least needed to where
+they lower the error most every few more → the colors solved for the final render (least squares
 with its coverage, or the plain means) → optionally mapped to a palette. Exactly F faces, valid after every
 step (`lowpoly.optimize.fit`).
 
@@ -54,6 +55,13 @@ STEPS = 120
         ),
         Option("--no-flips", "flips", None, help="no error-lowering edge flips", action="store_false"),
         Option(
+            "--no-relocate",
+            "relocate",
+            None,
+            help="no vertex moves to where they lower the error most (gradient steps and flips only)",
+            action="store_false",
+        ),
+        Option(
             "--superpixels",
             "n_superpixels",
             int,
@@ -72,8 +80,9 @@ def run(
     steps=STEPS,
     seconds=None,
     solve="lsq",
-    min_angle=2.0,
+    min_angle=0.5,
     flips=True,
+    relocate=True,
     n_superpixels=3000,
     cpu_threads=1,
     callback=None,
@@ -114,7 +123,9 @@ def run(
                 seconds=None if seconds is None else seconds - (time.perf_counter() - began),
                 solve=solve,
                 min_angle=min_angle,
-                flip_every=10 if flips else 0,
+                # off when asked; otherwise `fit`'s own schedule
+                **({} if flips else {"flip_every": 0}),
+                **({} if relocate else {"relocate_every": 0}),
                 callback=report if (bar is not None or callback is not None) else None,
             )
         finally:

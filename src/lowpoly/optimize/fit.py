@@ -13,6 +13,12 @@ tiling with the face count it started with. The render starts coarse and ends at
 Every few steps, interior edges whose flip lowers the error (pixel-centre means on both sides, summed over
 the quad) are flipped (`error_flips`), an independent set at a time; the face count stays the same.
 
+Gradient steps only slide vertices; where the start put too few of them no step brings more. So every few
+steps in the first 80 % of the run, vertices are also moved across the image (`relocate`): the vertices
+whose removal costs the least error go to the points in faces and edge midpoints where a new vertex gains
+the most, pair by pair while the gain beats half the cost, both measured exactly with pixel-centre means
+(+0.2 to +1.5 dB on the gallery photos at ~490 faces; docs/benchmarks.md).
+
 The final colors are solved for the render that measures the result (`lowpoly.render.raster.render`,
 4×4 samples in edge pixels): ``solve="lsq"`` the least squares with that coverage, ``solve="mean"`` the
 pixel-centre means (`lowpoly.color.faces.face_colors`).
@@ -38,6 +44,7 @@ import time
 
 import numpy as np
 import torch
+from numba import njit
 
 from .. import geometry
 from ..color.faces import SOLVES, face_colors
@@ -51,6 +58,13 @@ SUPERSAMPLE = 4  # the final render's samples per edge pixel side (`lowpoly.rend
 # the colors of a step are solved on at most this many pixels (a quarter of a 512² photo): the means barely
 # change with the resolution, and solving them at the full one took a third of a step
 COLOR_PIXELS = 256 * 256
+# where a relocated vertex may land in a face (barycentric weights): its centroid, or halfway from it to a
+# corner — the best of these is kept, and the gradient steps then place it finely
+FACE_SPLITS = ((1 / 3, 1 / 3, 1 / 3), (2 / 3, 1 / 6, 1 / 6), (1 / 6, 2 / 3, 1 / 6), (1 / 6, 1 / 6, 2 / 3))
+# a move is taken when its insertion gains at least this share of its removal's cost: the gain is measured
+# with the new vertex where it lands, before the gradient steps place it well, so it understates the move
+# (on the gallery photos 0.5 gave +0.06 dB on average over 1.0, which only takes moves that pay at once)
+RELOCATE_ACCEPT = 0.5
 
 
 def _fit_size(width: int, height: int, pixels: int) -> tuple[int, int]:
@@ -107,34 +121,49 @@ def solve_colors(mesh: Mesh, image: np.ndarray, solve: str = "lsq") -> np.ndarra
 def _triangle_sums(tri: np.ndarray, prefix: np.ndarray, prefix2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per triangle (T×3×2, any orientation): pixel-centre count and squared-error-about-the-mean, from the
     per-row prefix sums of the image (H×(W+1)×3) and of its squares (H×(W+1))."""
+    tri = np.ascontiguousarray(tri, np.float64)
+    return _sums_kernel(tri, np.ascontiguousarray(prefix), np.ascontiguousarray(prefix2))
+
+
+@njit(cache=True)
+def _sums_kernel(tri, prefix, prefix2):  # pragma: no cover - compiled; tested through _triangle_sums
     h, w1 = prefix2.shape
     w = w1 - 1
-    y0 = np.clip(np.ceil(tri[:, :, 1].min(1) - 0.5), 0, h).astype(np.int64)
-    y1 = np.clip(np.floor(tri[:, :, 1].max(1) - 0.5), -1, h - 1).astype(np.int64)
-    n = np.maximum(y1 - y0 + 1, 0)
-    t = np.repeat(np.arange(len(tri)), n)
-    y = np.repeat(y0, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
-    py = y + 0.5
-    lo = np.full(len(t), -np.inf)
-    hi = np.full(len(t), np.inf)
-    for k in range(3):  # each edge line's crossing of the row bounds the span from one side
-        p, q = tri[t, k], tri[t, (k + 1) % 3]
-        r = tri[t, (k + 2) % 3]
-        dy = q[:, 1] - p[:, 1]
-        flat = np.abs(dy) < 1e-12
-        x = p[:, 0] + (py - p[:, 1]) * (q[:, 0] - p[:, 0]) / np.where(flat, 1.0, dy)
-        # the third vertex is on the inside: it says which side of the crossing the span lies on
-        xr = p[:, 0] + (r[:, 1] - p[:, 1]) * (q[:, 0] - p[:, 0]) / np.where(flat, 1.0, dy)
-        right = r[:, 0] > xr
-        lo = np.where(~flat & right, np.maximum(lo, x), lo)
-        hi = np.where(~flat & ~right, np.minimum(hi, x), hi)
-    xa = np.clip(np.ceil(lo - 0.5), 0, w).astype(np.int64)
-    xb = np.clip(np.floor(hi - 0.5) + 1, 0, w).astype(np.int64)
-    xb = np.maximum(xb, xa)
-    cnt = np.bincount(t, weights=xb - xa, minlength=len(tri))
-    s = np.stack([np.bincount(t, prefix[y, xb, k] - prefix[y, xa, k], len(tri)) for k in range(3)], 1)
-    s2 = np.bincount(t, weights=prefix2[y, xb] - prefix2[y, xa], minlength=len(tri))
-    sse = s2 - (s**2).sum(1) / np.maximum(cnt, 1)
+    n = tri.shape[0]
+    cnt = np.zeros(n)
+    sse = np.zeros(n)
+    for t in range(n):
+        ymin = min(tri[t, 0, 1], tri[t, 1, 1], tri[t, 2, 1])
+        ymax = max(tri[t, 0, 1], tri[t, 1, 1], tri[t, 2, 1])
+        y0 = int(min(max(np.ceil(ymin - 0.5), 0.0), h))
+        y1 = int(min(max(np.floor(ymax - 0.5), -1.0), h - 1))
+        c = 0.0
+        s0 = s1 = s2 = q = 0.0
+        for y in range(y0, y1 + 1):
+            py = y + 0.5
+            lo, hi = -np.inf, np.inf
+            for k in range(3):  # each edge line's crossing of the row bounds the span from one side
+                px, pyk = tri[t, k, 0], tri[t, k, 1]
+                qx, qy = tri[t, (k + 1) % 3, 0], tri[t, (k + 1) % 3, 1]
+                rx, ry = tri[t, (k + 2) % 3, 0], tri[t, (k + 2) % 3, 1]
+                dy = qy - pyk
+                if abs(dy) < 1e-12:
+                    continue
+                x = px + (py - pyk) * (qx - px) / dy
+                # the third vertex is on the inside: it says which side of the crossing the span lies on
+                if rx > px + (ry - pyk) * (qx - px) / dy:
+                    lo = max(lo, x)
+                else:
+                    hi = min(hi, x)
+            xa = int(min(max(np.ceil(lo - 0.5), 0.0), w))
+            xb = max(int(min(max(np.floor(hi - 0.5) + 1.0, 0.0), w)), xa)
+            c += xb - xa
+            s0 += prefix[y, xb, 0] - prefix[y, xa, 0]
+            s1 += prefix[y, xb, 1] - prefix[y, xa, 1]
+            s2 += prefix[y, xb, 2] - prefix[y, xa, 2]
+            q += prefix2[y, xb] - prefix2[y, xa]
+        cnt[t] = c
+        sse[t] = q - (s0 * s0 + s1 * s1 + s2 * s2) / max(c, 1.0)
     return cnt, sse
 
 
@@ -201,33 +230,163 @@ def error_flips(
     return f, made
 
 
-def relocate(
-    mesh: Mesh, image: np.ndarray, count: int, min_area: float = 1.0, min_angle: float = 0.0
-) -> Mesh:
-    """`mesh` with `count` vertices moved to where the error is: the `count` faces of largest squared error
-    about their mean color are split at their centroids (+2 faces each), then edges are collapsed by
-    color quadric error (`lowpoly.simplify.simplify`, with its no-inversion checks) back to the face count
-    it had. The result is a valid mesh with exactly as many faces; `min_area` (px²) and `min_angle`
-    (degrees) are the simplifier's floors."""
-    from ..simplify import simplify  # noqa: PLC0415  (the simplifier is an optional stage)
+def _floors_ok(v: np.ndarray, tris: np.ndarray, min_area: float, min_angle: float) -> np.ndarray:
+    """Which triangles (T×3, the project's orientation) have at least `min_area` px² and no angle under
+    `min_angle` radians."""
+    ok = geometry.signed_areas(v, tris) >= max(min_area, 1e-9)
+    return ok & (geometry.angles(v, tris).min(1) >= min_angle)
 
-    img = np.asarray(image, np.float64)
-    prefix, prefix2 = _prefix_sums(img)
-    v, f = mesh.vertices, mesh.faces
-    _, sse = _triangle_sums(v[f], prefix, prefix2)
-    big = geometry.signed_areas(v, f) >= 6 * max(min_area, 1e-9)  # each third keeps twice the floor
-    order = np.argsort(-np.where(big, sse, -np.inf), kind="stable")
-    pick = order[: min(int(count), int(big.sum()))]
-    if len(pick) == 0:
+
+def _removals(v, f, sse, interior, prefix, prefix2, min_area, min_angle):
+    """For every interior vertex, the cheapest valid half-edge collapse into a neighbour: (vertex, target,
+    error increase), cheapest first. The increase is exact: the squared error about the pixel-centre means of
+    the faces the collapse leaves, minus that of the vertex's star."""
+    inc_v = f.ravel()
+    order = np.argsort(inc_v, kind="stable")
+    inc_t = np.repeat(np.arange(len(f)), 3)[order]
+    deg = np.bincount(inc_v, minlength=len(v))
+    first = np.cumsum(deg) - deg
+    star_sse = np.bincount(inc_v, weights=np.repeat(sse, 3), minlength=len(v))
+    a = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])  # every directed edge a→u of a face, once per side
+    u = np.concatenate([f[:, 1], f[:, 2], f[:, 0]])
+    pair = np.unique(np.stack([np.concatenate([a, u]), np.concatenate([u, a])], 1), axis=0)
+    pair = pair[interior[pair[:, 0]]]
+    n = deg[pair[:, 0]]
+    row = np.repeat(np.arange(len(pair)), n)
+    t = inc_t[np.repeat(first[pair[:, 0]], n) + np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)]
+    tri = f[t]
+    stays = ~(tri == pair[row, 1:2]).any(1)  # the two faces on edge a–u vanish
+    row, tri = row[stays], tri[stays]
+    tri = np.where(tri == pair[row, 0:1], pair[row, 1:2], tri)
+    bad = np.bincount(row, weights=~_floors_ok(v, tri, min_area, min_angle), minlength=len(pair))
+    new = np.bincount(row, weights=_triangle_sums(v[tri], prefix, prefix2)[1], minlength=len(pair))
+    cost = np.where(bad > 0, np.inf, new - star_sse[pair[:, 0]])
+    by = np.lexsort((cost, pair[:, 0]))
+    best = by[np.r_[True, pair[by[1:], 0] != pair[by[:-1], 0]]]
+    best = best[np.isfinite(cost[best])]
+    best = best[np.argsort(cost[best], kind="stable")]
+    return pair[best, 0], pair[best, 1], cost[best]
+
+
+def _insertions(v, f, sse, prefix, prefix2, min_area, min_angle):
+    """Candidate vertex insertions, largest exact error decrease first: each face split at one of the
+    `FACE_SPLITS` points (+2 faces) and each interior edge split at its midpoint (+2 faces). Returns (points,
+    faces replaced (k×2, −1 when one), new faces (k×4×3, vertex −1 = the new point, a face split's fourth
+    row −2), gains)."""
+    nf = len(f)
+    fs = np.tile(f, (len(FACE_SPLITS), 1))  # face split j·F + i puts point j in face i
+    on = np.tile(np.arange(nf), len(FACE_SPLITS))
+    inside = np.einsum("jk,fkd->jfd", np.asarray(FACE_SPLITS), v[f]).reshape(-1, 2)
+    edges, sides = geometry.edge_faces(f)
+    inner = sides[:, 1] >= 0
+    e, s = edges[inner], sides[inner]
+    k, n = len(e), len(fs)
+    pts = np.concatenate([inside, v[e].mean(1)])
+    p = len(v) + np.arange(len(pts))
+    vv = np.concatenate([v, pts])
+    # face splits: (a, b, p), (b, c, p), (c, a, p) keep the face's orientation
+    cs = np.stack([np.stack([fs[:, i], fs[:, (i + 1) % 3], p[:n]], 1) for i in range(3)], 1)
+    # edge splits: each side face (x, y, z) with the edge x–y becomes (x, p, z), (p, y, z)
+    es = []
+    for j in range(2):
+        t = f[s[:, j]]
+        # rotate each face so that its corner opposite the edge is last
+        opp = t.sum(1) - e.sum(1)
+        r = np.argmax(t == opp[:, None], axis=1)
+        t = np.stack([t[np.arange(k), (r + 1) % 3], t[np.arange(k), (r + 2) % 3], opp], 1)
+        es += [np.stack([t[:, 0], p[n:], t[:, 2]], 1), np.stack([p[n:], t[:, 1], t[:, 2]], 1)]
+    es = np.stack(es, 1)
+    cs4 = np.concatenate([cs, cs[:, :1]], 1)  # pad face splits to 4 (the pad is not counted)
+    tris = np.concatenate([cs4, es]).reshape(-1, 3)
+    ok = _floors_ok(vv, tris, min_area, min_angle).reshape(-1, 4)
+    new = _triangle_sums(vv[tris], prefix, prefix2)[1].reshape(-1, 4)
+    three = np.r_[np.ones(n, bool), np.zeros(k, bool)]
+    valid = np.where(three, ok[:, :3].all(1), ok.all(1))
+    new_sse = np.where(three, new[:, :3].sum(1), new.sum(1))
+    old = np.concatenate([np.stack([on, np.full(n, -1)], 1), s])
+    old_sse = sse[old[:, 0]] + np.where(old[:, 1] >= 0, sse[np.maximum(old[:, 1], 0)], 0)
+    gain = np.where(valid, old_sse - new_sse, -np.inf)
+    order = np.argsort(-gain, kind="stable")
+    order = order[np.isfinite(gain[order])]
+    newt = np.where(np.concatenate([cs4, es]) >= len(v), -1, np.concatenate([cs4, es]))
+    newt[:n, 3] = -2  # no fourth face
+    return pts[order], old[order], newt[order], gain[order]
+
+
+def relocate(
+    mesh: Mesh,
+    image: np.ndarray,
+    count: int,
+    min_area: float = 1.0,
+    min_angle: float = 0.0,
+    accept: float = RELOCATE_ACCEPT,
+) -> Mesh:
+    """`mesh` with up to `count` vertices moved to where they lower the error most: the interior vertices
+    whose removal (a half-edge collapse into a neighbour) raises the squared error about the faces'
+    pixel-centre means least go to the points in faces (`FACE_SPLITS`) or edge midpoints where an inserted
+    vertex lowers it most, pair by pair while the gain is more than `accept` times the cost. Both are
+    measured exactly on `image` (`_triangle_sums`); with ``accept=1`` every move lowers the error. Every
+    collapse and split leaves faces of at least `min_area` px² with no angle under `min_angle` degrees, and
+    no two touch the same face, so the result is a valid mesh with exactly as many faces (or `mesh` itself
+    when no move is taken)."""
+    v = np.asarray(mesh.vertices, np.float64)
+    f = np.asarray(mesh.faces, np.int64)
+    prefix, prefix2 = _prefix_sums(np.asarray(image, np.float64))
+    sse = _triangle_sums(v[f], prefix, prefix2)[1]
+    ang = math.radians(min_angle)
+    interior = np.ones(len(v), bool)
+    interior[mesh.boundary_vertices] = False
+    gone, into, cost = _removals(v, f, sse, interior, prefix, prefix2, min_area, ang)
+    pts, old, newt, gain = _insertions(v, f, sse, prefix, prefix2, min_area, ang)
+    inc = [[] for _ in range(len(v))]
+    for t, tri in enumerate(f):
+        for x in tri:
+            inc[x].append(t)
+    used_f = np.zeros(len(f), bool)
+    used_v = np.zeros(len(v), bool)
+    moves, adds = [], []
+    j = 0
+    for a, b, c in zip(gone, into, cost, strict=True):
+        if len(moves) >= count:
+            break
+        star = inc[a]
+        if used_v[a] or used_f[star].any():
+            continue
+        while j < len(gain) and used_f[old[j][old[j] >= 0]].any():
+            j += 1
+        if j == len(gain) or gain[j] <= accept * c:
+            break
+        if np.isin(old[j], star).any():
+            continue  # this insertion is inside the star: try the next removal
+        moves.append((a, b, star))
+        adds.append(j)
+        used_f[star] = True
+        used_f[old[j][old[j] >= 0]] = True
+        # stars stay apart, so each collapse sees the faces it was costed on
+        used_v[np.unique(f[star])] = True
+        j += 1
+    if not moves:
         return mesh
-    p = len(v) + np.arange(len(pick))
-    a, b, c = f[pick, 0], f[pick, 1], f[pick, 2]
-    keep = np.setdiff1d(np.arange(len(f)), pick)
-    faces = np.concatenate([f[keep], np.stack([a, b, p], 1), np.stack([b, c, p], 1), np.stack([c, a, p], 1)])
-    verts = np.concatenate([v, v[f[pick]].mean(1)])
-    split = Mesh(verts, faces, mesh.width, mesh.height)
-    split = split.replace(colors=mean_colors(split, image))
-    out = simplify(split, mesh.n_faces, safe=True, min_area=min_area, min_angle=min_angle)
+    faces = f.copy()
+    drop = np.zeros(len(f), bool)
+    for a, b, star in moves:
+        for t in star:
+            if (faces[t] == b).any():
+                drop[t] = True
+            else:
+                faces[t][faces[t] == a] = b
+    extra = []
+    for i, j in enumerate(adds):
+        drop[old[j][old[j] >= 0]] = True
+        t = newt[j][(newt[j] != -2).all(1)]
+        extra.append(np.where(t == -1, len(v) + i, t))
+    verts = np.concatenate([v, pts[adds]])
+    faces = np.concatenate([faces[~drop], *extra])
+    alive = np.ones(len(verts), bool)
+    alive[[a for a, _, _ in moves]] = False
+    out = Mesh(verts[alive], (np.cumsum(alive) - 1)[faces], mesh.width, mesh.height)
+    if out.n_faces != mesh.n_faces or not out.is_valid():
+        return mesh  # defensive: a move the local checks could not see
     return out.replace(colors=mean_colors(out, image), meta=mesh.meta)
 
 
@@ -261,12 +420,12 @@ def fit(
     final_lr: float = 0.1,
     levels: tuple[float, ...] = (0.25, 0.5, 1.0),
     flip_every: int = 10,
-    relocate_every: int = 0,
+    relocate_every: int = 15,
     relocate_share: float = 0.05,
-    relocate_until: float = 0.7,
+    relocate_until: float = 0.8,
     fairness: float = 0.0,
-    min_area: float = 1.0,
-    min_angle: float = 2.0,
+    min_area: float = 0.5,
+    min_angle: float = 0.5,
     solve: str = "lsq",
     seconds: float | None = None,
     callback=None,
@@ -287,6 +446,9 @@ def fit(
         Coarse-to-fine render scales (share of the image's resolution), each for an equal share of the steps.
     flip_every : int
         Error-lowering edge flips (`error_flips`) every this many steps and after the last (0: none).
+    relocate_every, relocate_share, relocate_until : int, float, float
+        Every `relocate_every` steps (0: never) until that share of the steps, up to `relocate_share` of the
+        face count in vertices are moved to where they lower the error most (`relocate`).
     fairness : float
         Weight of ALPS' fairness term (Eq. 5) beside the mean squared error (0: fidelity alone).
     min_area, min_angle : float

@@ -30,6 +30,7 @@ from .parts import MOST_PARTS, STRONG_EDGE, subject_parts
 
 BACKGROUND_SPLIT = 0.15  # Oklab distance between two background clusters that keeps them apart
 FEATURE_CONTRAST = 0.12  # Oklab lightness step that makes a small piece a feature worth keeping
+MODE_RADIUS = 0.35  # the majority filter's radius, in units of the smallest region's side
 
 
 def smooth(image: np.ndarray, spatial: float = 8.0, color: float = 20.0) -> np.ndarray:
@@ -154,7 +155,7 @@ def segment(
     n = sum(len(c) for c, _ in parts)
     is_bg = np.concatenate([np.full(len(c), not inside) for c, inside in parts])
     labels = labels.reshape(subject.shape)
-    radius = max(1, int(round(0.35 * np.sqrt(min_area))))
+    radius = max(1, int(round(MODE_RADIUS * np.sqrt(min_area))))
     labels = mode_filter(labels, n, radius)
     labels = merge_small(labels, lab[..., 0], n, min_area)
     counts = np.bincount(labels.ravel(), minlength=n)
