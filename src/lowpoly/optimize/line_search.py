@@ -28,18 +28,18 @@ import torch
 
 def face_areas(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
     """Signed face areas (positive for the project's orientation)."""
-    a, b, c = vertices[faces[:, 0]], vertices[faces[:, 1]], vertices[faces[:, 2]]
+    a, b, c = vertices[..., faces[:, 0], :], vertices[..., faces[:, 1], :], vertices[..., faces[:, 2], :]
     ab, ac = b - a, c - a
-    return 0.5 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
+    return 0.5 * (ab[..., 0] * ac[..., 1] - ab[..., 1] * ac[..., 0])
 
 
 def min_angles(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
     """Smallest corner angle of each face in radians (negative for an inverted face)."""
-    tri = vertices[faces]
-    u = tri.roll(-1, dims=1) - tri
-    w = tri.roll(1, dims=1) - tri
+    tri = vertices[..., faces, :]
+    u = tri.roll(-1, dims=-2) - tri
+    w = tri.roll(1, dims=-2) - tri
     cross = u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0]
-    return torch.atan2(cross, (u * w).sum(-1)).min(dim=1).values
+    return torch.atan2(cross, (u * w).sum(-1)).min(dim=-1).values
 
 
 class _Acceptable:
@@ -91,16 +91,21 @@ def safe_step(
         return new.clone()
     flagged = torch.zeros(len(prev), dtype=torch.bool, device=prev.device)
     flagged[faces[bad].reshape(-1)] = True
-    steps = [2.0**-k for k in range(halvings + 1)] + [0.0]
+    steps = torch.tensor([2.0**-k for k in range(halvings + 1)] + [0.0], dtype=prev.dtype, device=prev.device)
     delta = new - prev
-    cur = prev.clone()
-    for alpha in steps:  # Eq. 6: the unflagged vertices
-        cand = torch.where(flagged[:, None], prev, prev + alpha * delta)
-        if ok(cand).all():
-            cur = cand
-            break
-    for beta in steps:  # Eq. 7: the flagged vertices, the others fixed at V^α
-        cand = torch.where(flagged[:, None], prev + beta * delta, cur)
-        if ok(cand).all():
-            return cand
-    return cur
+    # every step size is tried at once (one batched test instead of up to `halvings` + 2 in turn); the first
+    # acceptable one in the list is taken, as trying them in order would
+    moving = torch.where(flagged[:, None], torch.zeros_like(delta), delta)
+    cur = _first_ok(ok, prev, moving, steps, fallback=prev)  # Eq. 6: the unflagged vertices
+    moving = torch.where(flagged[:, None], delta, torch.zeros_like(delta))
+    return _first_ok(ok, cur, moving, steps, fallback=cur)  # Eq. 7: the flagged ones, the others at V^α
+
+
+def _first_ok(ok: _Acceptable, base: torch.Tensor, delta: torch.Tensor, steps: torch.Tensor, fallback):
+    """``base + s·delta`` for the first step size s in `steps` whose positions keep every face acceptable
+    (`fallback` when none does)."""
+    cands = base[None] + steps[:, None, None] * delta[None]
+    good = ok(cands).all(dim=-1)
+    if not bool(good.any()):
+        return fallback
+    return cands[int(torch.nonzero(good)[0, 0])]
