@@ -53,3 +53,32 @@ def test_a_large_piece_stays_and_every_piece_left_is_large_or_kept():
     for p in np.flatnonzero(size <= 3):  # no island is left: a small piece borders no larger one
         around = [size[piece[b if piece[a] == p else a]] for a, b in ef if (piece[a] == p) != (piece[b] == p)]
         assert max(around, default=0) <= size[p]
+
+
+def test_calm_background_clears_larger_background_pieces_but_not_the_subject():
+    """A 6-face stray piece on the background goes (the background stays calm); the same piece on the
+    subject stays (only 3-face islands go there); a background piece that only touches the subject stays."""
+    from lowpoly.plan.islands import BACKGROUND_ISLAND_FACES, ISLAND_FACES, calm_background
+
+    m = grid_mesh(8)
+    shard = piece_of(m, 6)
+    assert ISLAND_FACES < len(shard) <= BACKGROUND_ISLAND_FACES
+    idx = np.zeros(m.n_faces, np.int64)
+    idx[shard] = 1
+    nobody = np.zeros(m.n_faces, bool)
+    assert (calm_background(m, idx, nobody)[shard] == 0).all()
+    assert np.array_equal(merge_islands(m, idx), idx)  # the ordinary merge leaves a 6-face piece
+    on_subject = np.zeros(m.n_faces, bool)
+    on_subject[shard] = True
+    assert np.array_equal(calm_background(m, idx, on_subject), idx)
+    # a background gap of 2 faces in the middle of a subject disc touches no other background face: it stays
+    gap = piece_of(m, 2)
+    c = m.vertices[m.faces].mean(axis=1)
+    subject = np.linalg.norm(c - [30, 30], axis=1) < 22
+    subject[gap] = False
+    inner = m.edge_faces[m.edge_faces[:, 1] >= 0]
+    assert not any((a in gap) != (b in gap) and not subject[b if a in gap else a] for a, b in inner)
+    idx = np.where(subject, 2, 0)
+    idx[gap] = 1
+    out = calm_background(m, idx, subject)
+    assert (out[gap] == 1).all() and np.array_equal(out[subject], idx[subject])

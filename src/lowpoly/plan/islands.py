@@ -2,7 +2,9 @@
 (a stray shard).
 
 `merge_islands` gives such a piece the color it shares the longest border with, unless it carries a feature
-of the plan (an eye, a highlight), which is kept on purpose.
+of the plan (an eye, a highlight), which is kept on purpose. `calm_background` first clears the background of
+larger stray pieces (up to `BACKGROUND_ISLAND_FACES`), each taking a background neighbour's color: judged
+blind, that won 23 of the 30 verdicts where it changed the picture (docs/alps.md, fourth round).
 
 Examples
 --------
@@ -20,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 ISLAND_FACES = 3  # a same-colored piece of at most this many faces is an island (a stray shard)
+BACKGROUND_ISLAND_FACES = 8  # on the background, which should stay calm, pieces this small go too
 
 
 def pieces(ef: np.ndarray, index: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -36,11 +39,17 @@ def pieces(ef: np.ndarray, index: np.ndarray, n: int) -> tuple[np.ndarray, np.nd
 
 
 def merge_islands(
-    mesh, index: np.ndarray, keep: np.ndarray | None = None, passes: int = 3, most: int | None = None
+    mesh,
+    index: np.ndarray,
+    keep: np.ndarray | None = None,
+    passes: int = 3,
+    most: int | None = None,
+    subject: np.ndarray | None = None,
 ) -> np.ndarray:
     """(F,) palette indices with islands — pieces of one color of at most `most` faces (`ISLAND_FACES`)
     — merged into the color they share the longest border with; `keep` (F,) bool marks faces never to
-    change (a piece with such a face is kept whole)."""
+    change (a piece with such a face is kept whole); with `subject` (F,) bool, a border across the
+    silhouette does not vote, so merging never moves it."""
     most = ISLAND_FACES if most is None else most
     index = np.asarray(index).copy()
     ef = mesh.edge_faces
@@ -48,6 +57,7 @@ def merge_islands(
     a, b = ef[inner, 0], ef[inner, 1]
     e = mesh.edges[inner]
     length = np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)
+    same_side = np.ones(len(a), bool) if subject is None else subject[a] == subject[b]
     n_colors = int(index.max()) + 1
     for _ in range(passes):
         piece, size = pieces(ef, index, mesh.n_faces)
@@ -64,8 +74,9 @@ def merge_islands(
             break
         # votes per piece: border length with each other color (edges inside a piece do not vote)
         votes = np.zeros((len(size), n_colors))
-        np.add.at(votes, (piece[a][cross], index[b][cross]), length[cross])
-        np.add.at(votes, (piece[b][cross], index[a][cross]), length[cross])
+        vote = cross & same_side
+        np.add.at(votes, (piece[a][vote], index[b][vote]), length[vote])
+        np.add.at(votes, (piece[b][vote], index[a][vote]), length[vote])
         has = votes.sum(axis=1) > 0
         new = index.copy()
         change = island & has[piece]
@@ -74,3 +85,14 @@ def merge_islands(
             break
         index = new
     return index
+
+
+def calm_background(
+    mesh, index: np.ndarray, subject: np.ndarray, keep: np.ndarray | None = None
+) -> np.ndarray:
+    """(F,) palette indices with the background's pieces of up to `BACKGROUND_ISLAND_FACES` faces merged into
+    the background color they share the longest border with. `subject` (F,) bool marks the subject's faces,
+    which stay as they are, as do `keep` faces; a background piece that only touches the subject (a gap between
+    legs) keeps its color too, so the silhouette never moves."""
+    fixed = subject if keep is None else subject | keep
+    return merge_islands(mesh, index, keep=fixed, most=BACKGROUND_ISLAND_FACES, subject=subject)
