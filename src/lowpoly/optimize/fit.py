@@ -174,6 +174,7 @@ def error_flips(
     min_area: float = 1.0,
     min_angle: float = 0.0,
     rounds: int = 2,
+    sums: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, int]:
     """(faces, flips made): interior edges flipped where the two new faces' squared error about their
     pixel-centre means (`image` over the mesh's domain, one pixel per unit) is lower than the old two's.
@@ -181,10 +182,10 @@ def error_flips(
     A flip is made only in a strictly convex quad, when both new faces have at least `min_area` px² and a
     smallest angle of at least `min_angle` radians (or of the old pair's, when that is smaller), so the mesh
     stays a valid tiling and the line search's floors still hold. Each round flips an independent set (no
-    two flips share a face), largest gain first."""
+    two flips share a face), largest gain first. `sums` is ``_prefix_sums(image)`` when the caller has it."""
     v = np.asarray(vertices, np.float64)
     f = np.array(faces, np.int64, copy=True)
-    prefix, prefix2 = _prefix_sums(np.asarray(image, np.float64))
+    prefix, prefix2 = _prefix_sums(np.asarray(image, np.float64)) if sums is None else sums
     made = 0
     for _ in range(rounds):
         edges, sides = geometry.edge_faces(f)
@@ -237,16 +238,19 @@ def _floors_ok(v: np.ndarray, tris: np.ndarray, min_area: float, min_angle: floa
     return ok & (geometry.angles(v, tris).min(1) >= min_angle)
 
 
-def _removals(v, f, sse, interior, prefix, prefix2, min_area, min_angle):
+def _stars(f: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each vertex's faces: vertex i's are ``faces[first[i] : first[i] + deg[i]]`` (faces, first, deg)."""
+    order = np.argsort(f.ravel(), kind="stable")
+    deg = np.bincount(f.ravel(), minlength=n_vertices)
+    return np.repeat(np.arange(len(f)), 3)[order], np.cumsum(deg) - deg, deg
+
+
+def _removals(v, f, sse, interior, stars, prefix, prefix2, min_area, min_angle):
     """For every interior vertex, the cheapest valid half-edge collapse into a neighbour: (vertex, target,
     error increase), cheapest first. The increase is exact: the squared error about the pixel-centre means of
-    the faces the collapse leaves, minus that of the vertex's star."""
-    inc_v = f.ravel()
-    order = np.argsort(inc_v, kind="stable")
-    inc_t = np.repeat(np.arange(len(f)), 3)[order]
-    deg = np.bincount(inc_v, minlength=len(v))
-    first = np.cumsum(deg) - deg
-    star_sse = np.bincount(inc_v, weights=np.repeat(sse, 3), minlength=len(v))
+    the faces the collapse leaves, minus that of the vertex's star (`stars`: `_stars`)."""
+    inc_t, first, deg = stars
+    star_sse = np.bincount(f.ravel(), weights=np.repeat(sse, 3), minlength=len(v))
     a = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])  # every directed edge a→u of a face, once per side
     u = np.concatenate([f[:, 1], f[:, 2], f[:, 0]])
     pair = np.unique(np.stack([np.concatenate([a, u]), np.concatenate([u, a])], 1), axis=0)
@@ -297,7 +301,8 @@ def _insertions(v, f, sse, prefix, prefix2, min_area, min_angle):
         es += [np.stack([t[:, 0], p[n:], t[:, 2]], 1), np.stack([p[n:], t[:, 1], t[:, 2]], 1)]
     es = np.stack(es, 1)
     cs4 = np.concatenate([cs, cs[:, :1]], 1)  # pad face splits to 4 (the pad is not counted)
-    tris = np.concatenate([cs4, es]).reshape(-1, 3)
+    newt = np.concatenate([cs4, es])
+    tris = newt.reshape(-1, 3)
     ok = _floors_ok(vv, tris, min_area, min_angle).reshape(-1, 4)
     new = _triangle_sums(vv[tris], prefix, prefix2)[1].reshape(-1, 4)
     three = np.r_[np.ones(n, bool), np.zeros(k, bool)]
@@ -308,7 +313,7 @@ def _insertions(v, f, sse, prefix, prefix2, min_area, min_angle):
     gain = np.where(valid, old_sse - new_sse, -np.inf)
     order = np.argsort(-gain, kind="stable")
     order = order[np.isfinite(gain[order])]
-    newt = np.where(np.concatenate([cs4, es]) >= len(v), -1, np.concatenate([cs4, es]))
+    newt = np.where(newt >= len(v), -1, newt)
     newt[:n, 3] = -2  # no fourth face
     return pts[order], old[order], newt[order], gain[order]
 
@@ -320,6 +325,7 @@ def relocate(
     min_area: float = 1.0,
     min_angle: float = 0.0,
     accept: float = RELOCATE_ACCEPT,
+    sums: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Mesh:
     """`mesh` with up to `count` vertices moved to where they lower the error most: the interior vertices
     whose removal (a half-edge collapse into a neighbour) raises the squared error about the faces'
@@ -328,20 +334,18 @@ def relocate(
     measured exactly on `image` (`_triangle_sums`); with ``accept=1`` every move lowers the error. Every
     collapse and split leaves faces of at least `min_area` px² with no angle under `min_angle` degrees, and
     no two touch the same face, so the result is a valid mesh with exactly as many faces (or `mesh` itself
-    when no move is taken)."""
+    when no move is taken). `sums` is ``_prefix_sums(image)`` when the caller has it."""
     v = np.asarray(mesh.vertices, np.float64)
     f = np.asarray(mesh.faces, np.int64)
-    prefix, prefix2 = _prefix_sums(np.asarray(image, np.float64))
+    prefix, prefix2 = _prefix_sums(np.asarray(image, np.float64)) if sums is None else sums
     sse = _triangle_sums(v[f], prefix, prefix2)[1]
     ang = math.radians(min_angle)
     interior = np.ones(len(v), bool)
     interior[mesh.boundary_vertices] = False
-    gone, into, cost = _removals(v, f, sse, interior, prefix, prefix2, min_area, ang)
+    stars = _stars(f, len(v))
+    gone, into, cost = _removals(v, f, sse, interior, stars, prefix, prefix2, min_area, ang)
     pts, old, newt, gain = _insertions(v, f, sse, prefix, prefix2, min_area, ang)
-    inc = [[] for _ in range(len(v))]
-    for t, tri in enumerate(f):
-        for x in tri:
-            inc[x].append(t)
+    inc_t, first, deg = stars
     used_f = np.zeros(len(f), bool)
     used_v = np.zeros(len(v), bool)
     moves, adds = [], []
@@ -349,7 +353,7 @@ def relocate(
     for a, b, c in zip(gone, into, cost, strict=True):
         if len(moves) >= count:
             break
-        star = inc[a]
+        star = inc_t[first[a] : first[a] + deg[a]]
         if used_v[a] or used_f[star].any():
             continue
         while j < len(gain) and used_f[old[j][old[j] >= 0]].any():
@@ -473,6 +477,7 @@ def fit(
     targets = {}
     scales = render_schedule(steps, levels)
     min_ang = math.radians(min_angle)
+    sums = _prefix_sums(img.astype(np.float64))  # the photo's row sums, for every flip and relocation
     state = State(mesh, None, torch.device("cpu"), False)
     V = torch.nn.Parameter(state.V.clone())
     opt = torch.optim.Adam([V], lr=lr)
@@ -504,10 +509,10 @@ def fit(
             loss = loss + fairness * fairness_loss(V, state.faces)
         state.safe_update(V, loss, (opt,), min_area, min_ang)
         if flip_every and (step + 1) % flip_every == 0:
-            state = _flipped(state, V, img, min_area, min_ang)
+            state = _flipped(state, V, img, min_area, min_ang, sums)
         if relocate_every and (step + 1) % relocate_every == 0 and step < relocate_until * steps:
             cur = state.mesh.replace(vertices=V.detach().numpy())
-            new = relocate(cur, img, round(relocate_share * cur.n_faces), min_area, min_angle)
+            new = relocate(cur, img, round(relocate_share * cur.n_faces), min_area, min_angle, sums=sums)
             state = State(new, None, state.dev, False)
             V = torch.nn.Parameter(state.V.clone())
             opt = torch.optim.Adam([V], lr=lr * decay**step)
@@ -517,15 +522,16 @@ def fit(
                 step, m.replace(colors=mean_colors(m, img), meta={**m.meta, "loss": float(err.detach())})
             )
     if flip_every:
-        state = _flipped(state, V, img, min_area, min_ang)
+        state = _flipped(state, V, img, min_area, min_ang, sums)
     out = state.mesh.replace(vertices=V.detach().numpy(), palette=None, palette_index=None)
     return out.replace(colors=solve_colors(out, img, solve)).validate(min_area=None)
 
 
-def _flipped(state: State, V: torch.Tensor, image: np.ndarray, min_area: float, min_angle: float) -> State:
-    """The state after `error_flips` at positions `V` (the same state when nothing flipped)."""
+def _flipped(state: State, V: torch.Tensor, image, min_area: float, min_angle: float, sums) -> State:
+    """The state after `error_flips` at positions `V` (the same state when nothing flipped); `sums` are the
+    image's `_prefix_sums`."""
     v = V.detach().numpy()
-    faces, made = error_flips(v, state.mesh.faces, image, min_area, min_angle)
+    faces, made = error_flips(v, state.mesh.faces, image, min_area, min_angle, sums=sums)
     if not made:
         return state
     mesh = state.mesh.replace(vertices=v, faces=faces)
