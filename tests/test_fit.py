@@ -79,6 +79,15 @@ def test_mean_colors_equal_brute_force_means():
     assert np.allclose(mean_colors(m, img), _brute_mean(m, img), atol=1e-6)
 
 
+def test_step_colors_from_row_sums_equal_brute_force_means():
+    """The colors each fit step renders with (from the photo's row prefix sums) are the pixel-centre means."""
+    from lowpoly.optimize.fit import _prefix_sums, _step_colors
+
+    m, img = _mesh(), _image()
+    got = _step_colors(m, img, _prefix_sums(img.astype(np.float64)))
+    assert np.allclose(got, _brute_mean(m, img), atol=1e-6)
+
+
 def test_lsq_colors_equal_brute_force_least_squares_and_minimise_the_render_error():
     m, img = _mesh(seed=3), _image(seed=3)
     want, A = _brute_lsq(m, img)

@@ -55,9 +55,6 @@ from .regularizers import fairness_loss
 from .state import State
 
 SUPERSAMPLE = 4  # the final render's samples per edge pixel side (`lowpoly.render.raster.render`)
-# the colors of a step are solved on at most this many pixels (a quarter of a 512² photo): the means barely
-# change with the resolution, and solving them at the full one took a third of a step
-COLOR_PIXELS = 256 * 256
 # where a relocated vertex may land in a face (barycentric weights): its centroid, or halfway from it to a
 # corner — the best of these is kept, and the gradient steps then place it finely
 FACE_SPLITS = ((1 / 3, 1 / 3, 1 / 3), (2 / 3, 1 / 6, 1 / 6), (1 / 6, 2 / 3, 1 / 6), (1 / 6, 1 / 6, 2 / 3))
@@ -65,12 +62,6 @@ FACE_SPLITS = ((1 / 3, 1 / 3, 1 / 3), (2 / 3, 1 / 6, 1 / 6), (1 / 6, 2 / 3, 1 / 
 # with the new vertex where it lands, before the gradient steps place it well, so it understates the move
 # (on the gallery photos 0.5 gave +0.06 dB on average over 1.0, which only takes moves that pay at once)
 RELOCATE_ACCEPT = 0.5
-
-
-def _fit_size(width: int, height: int, pixels: int) -> tuple[int, int]:
-    """The size of `width` × `height` scaled down to about `pixels` pixels."""
-    k = math.sqrt(pixels / (width * height))
-    return max(2, round(width * k)), max(2, round(height * k))
 
 
 def mean_colors(mesh: Mesh, image: np.ndarray) -> np.ndarray:
@@ -121,8 +112,23 @@ def solve_colors(mesh: Mesh, image: np.ndarray, solve: str = "lsq") -> np.ndarra
 def _triangle_sums(tri: np.ndarray, prefix: np.ndarray, prefix2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per triangle (T×3×2, any orientation): pixel-centre count and squared-error-about-the-mean, from the
     per-row prefix sums of the image (H×(W+1)×3) and of its squares (H×(W+1))."""
-    tri = np.ascontiguousarray(tri, np.float64)
-    return _sums_kernel(tri, np.ascontiguousarray(prefix), np.ascontiguousarray(prefix2))
+    cnt, _, sse = _sums_kernel(np.ascontiguousarray(tri, np.float64), prefix, prefix2)
+    return cnt, sse
+
+
+def _step_colors(mesh: Mesh, image: np.ndarray, sums: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """`mean_colors` of `mesh` over `image` from the image's `_prefix_sums`: the same pixel-centre means, in
+    time proportional to the faces' rows rather than to the image's pixels (a tenth of a step's time)."""
+    cnt, total, _ = _sums_kernel(np.ascontiguousarray(mesh.vertices[mesh.faces], np.float64), *sums)
+    out = total / np.maximum(cnt, 1)[:, None]
+    empty = cnt == 0
+    if empty.any():  # faces that hold no pixel centre take the pixel under their centroid, as face_colors
+        c = mesh.centroids[empty]
+        out[empty] = image[
+            np.clip(c[:, 1].astype(int), 0, image.shape[0] - 1),
+            np.clip(c[:, 0].astype(int), 0, image.shape[1] - 1),
+        ]
+    return np.clip(out, 0.0, 1.0)
 
 
 @njit(cache=True)
@@ -131,6 +137,7 @@ def _sums_kernel(tri, prefix, prefix2):  # pragma: no cover - compiled; tested t
     w = w1 - 1
     n = tri.shape[0]
     cnt = np.zeros(n)
+    total = np.zeros((n, 3))
     sse = np.zeros(n)
     for t in range(n):
         ymin = min(tri[t, 0, 1], tri[t, 1, 1], tri[t, 2, 1])
@@ -163,8 +170,9 @@ def _sums_kernel(tri, prefix, prefix2):  # pragma: no cover - compiled; tested t
             s2 += prefix[y, xb, 2] - prefix[y, xa, 2]
             q += prefix2[y, xb] - prefix2[y, xa]
         cnt[t] = c
+        total[t, 0], total[t, 1], total[t, 2] = s0, s1, s2
         sse[t] = q - (s0 * s0 + s1 * s1 + s2 * s2) / max(c, 1.0)
-    return cnt, sse
+    return cnt, total, sse
 
 
 def error_flips(
@@ -477,7 +485,7 @@ def fit(
     targets = {}
     scales = render_schedule(steps, levels)
     min_ang = math.radians(min_angle)
-    sums = _prefix_sums(img.astype(np.float64))  # the photo's row sums, for every flip and relocation
+    sums = _prefix_sums(img.astype(np.float64))  # the photo's row sums, for every step's colors and moves
     state = State(mesh, None, torch.device("cpu"), False)
     V = torch.nn.Parameter(state.V.clone())
     opt = torch.optim.Adam([V], lr=lr)
@@ -489,12 +497,9 @@ def fit(
         size = (max(2, round(w * sc)), max(2, round(h * sc)))
         if size not in targets:
             small = img if size == (w, h) else resize(img, *size)
-            targets[size] = (small, torch.from_numpy(np.ascontiguousarray(small)))
-        small, target = targets[size]
-        csize = size if size[0] * size[1] <= COLOR_PIXELS else _fit_size(w, h, COLOR_PIXELS)
-        if csize not in targets:
-            targets[csize] = (resize(img, *csize), None)
-        cols = mean_colors(state.mesh.replace(vertices=V.detach().numpy()).scaled(*csize), targets[csize][0])
+            targets[size] = torch.from_numpy(np.ascontiguousarray(small))
+        target = targets[size]
+        cols = _step_colors(state.mesh.replace(vertices=V.detach().numpy()), img, sums)
         for g in opt.param_groups:
             g["lr"] = lr * decay**step
         out = rasterize(
@@ -519,7 +524,8 @@ def fit(
         if callback is not None:
             m = state.mesh.replace(vertices=V.detach().numpy())
             callback(
-                step, m.replace(colors=mean_colors(m, img), meta={**m.meta, "loss": float(err.detach())})
+                step,
+                m.replace(colors=_step_colors(m, img, sums), meta={**m.meta, "loss": float(err.detach())}),
             )
     if flip_every:
         state = _flipped(state, V, img, min_area, min_ang, sums)
