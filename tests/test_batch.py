@@ -198,7 +198,10 @@ def test_twelve_job_sweep_on_two_workers(tmp_path):
     assert sorted(r["job"] for r in manifest) == sorted(r["job"] for r in rows)
     assert len({r["job"] for r in manifest}) == 12
     assert "sub/b_64_thinning" in {r["job"] for r in rows}
-    assert len({r["worker"] for r in rows}) == 2  # both workers took jobs
+    # the jobs ran in the pool's processes, not in this one; at most the two asked for (both taking jobs is
+    # not asserted: jobs this small can all go to the first worker before the second has started)
+    pids = {int(r["worker"].rsplit(":", 1)[1]) for r in rows}
+    assert 1 <= len(pids) <= 2 and os.getpid() not in pids
     _check_outputs(out, manifest)
     with Image.open(out / "sub" / "b_64_thinning.png") as im:
         assert im.size == (64, 48)
