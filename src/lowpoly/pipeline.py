@@ -121,7 +121,6 @@ def stylize(
         raise InputError(f"method {method!r} has no option(s) {', '.join(sorted(unknown))}")
     options = check_options(m, options)
     from .plan import color_plan, save_plan
-    from .plan.islands import merge_islands
 
     plan = None
     if pal is not None and makes_plan(m, colors, options):
@@ -146,8 +145,8 @@ def stylize(
         **options,
         **({} if callback is None else {"callback": callback}),
     )
-    if colors == "plan" and "plan" not in known:  # any method: each face takes the plan's color
-        idx = merge_islands(mesh, plan.face_index(mesh), keep=plan.on_features(mesh))
+    if colors == "plan" and "plan" not in known:  # any method: each face takes the plan's color, as in alps
+        idx = plan.finished_index(mesh, work)
         mesh = mesh.replace(colors=pal.colors[idx], palette=pal, palette_index=idx)
     if (wk, hk) != (w0, h0):
         mesh = mesh.scaled(w0, h0)

@@ -30,8 +30,6 @@ from ..image import load_image, resize
 from ..mesh import Mesh
 from ..optimize.factory import GUIDANCE_OPTIONS, build_guidance, guidance_options
 from ..plan import Plan, color_plan
-from ..plan.islands import calm_background, merge_islands
-from ..plan.shade import shade
 from ..sampling import border_count, border_points
 from ..sampling.stipple import saliency_density, stipple
 from ..triangulate import delaunay
@@ -227,12 +225,7 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
         hard = mode == "argmax"
         idx = res.hard_index if hard else res.soft_index
         if hard and the_plan is not None:  # no one-face confetti, except the plan's kept features
-            m = res.hard_mesh
-            feat, subj = the_plan.on_features(m), the_plan.face_subject(m)
-            idx = calm_background(m, idx, subj, keep=feat)
-            idx = merge_islands(m, idx, keep=feat)
-            idx = shade(m, idx, image, pal.oklab, subj, keep=feat)
-            idx = merge_islands(m, idx, keep=feat)
+            idx = the_plan.finished_index(res.hard_mesh, image, idx)
         cols = pal.colors[idx] if hard else res.soft_colors
         out = (res.hard_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None

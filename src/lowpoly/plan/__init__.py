@@ -101,6 +101,21 @@ class Plan:
         hit = np.bincount(ids[ok], weights=inside[ok], minlength=mesh.n_faces)
         return hit > share * np.maximum(total, 1)
 
+    def finished_index(self, mesh, image: np.ndarray, index: np.ndarray | None = None) -> np.ndarray:
+        """(F,) the palette index of every face of `mesh` (over `image`, the plan's size) as the art shows it:
+        `index` (default `face_index`, the plan's majority) with the background calmed (`calm_background`),
+        stray islands merged (`merge_islands`), the subject shaded in facets (`shade`) and the islands that
+        shading left merged again; the kept features are never changed."""
+        from .islands import calm_background, merge_islands
+        from .shade import shade
+
+        idx = self.face_index(mesh) if index is None else index
+        feat, subj = self.on_features(mesh), self.face_subject(mesh)
+        idx = calm_background(mesh, idx, subj, keep=feat)
+        idx = merge_islands(mesh, idx, keep=feat)
+        idx = shade(mesh, idx, image, self.palette.oklab, subj, keep=feat)
+        return merge_islands(mesh, idx, keep=feat)
+
     def face_index(self, mesh) -> np.ndarray:
         """(F,) the plan's majority palette index over each face's pixels of `mesh` (same size as the plan)."""
         from ..render.raster import face_ids
