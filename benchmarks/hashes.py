@@ -47,6 +47,8 @@ CASES: dict[str, dict] = {
     "lawonn/mean": dict(method="lawonn", faces=120, palette=None, iterations=10),
     "fit/argmax": dict(method="fit", faces=120, colors="argmax", steps=6, n_superpixels=300),
     "fit/mean": dict(method="fit", faces=120, palette=None, steps=6, n_superpixels=300, solve="mean"),
+    "fast/argmax": dict(method="fast", faces=120, colors="argmax"),
+    "fast/no-plan": dict(method="fast", faces=120, colors="argmax", plan=False),
     "gh98/argmax": dict(method="gh98", faces=120, colors="argmax"),
     "gh98/mean": dict(method="gh98", faces=120, palette=None, cell=4.0),
     "gh98/plan": dict(method="gh98", faces=120, colors="plan"),
