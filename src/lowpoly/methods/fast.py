@@ -6,8 +6,9 @@ candidates (`--weight-mode scale`: importance × (1 + 4w), w half the subject ma
 density), so the mesh spends its faces on the subject and along the plan's boundaries while following the
 photo's own edges; each face then takes the plan's majority color, the background is calmed, stray islands
 merged and the subject shaded in facets (`Plan.finished_index`, as `alps` finishes its argmax result). No
-optimizer runs: about a quarter of `alps`' time. Judged blind against `alps` on the gallery (20 pairs,
-3 judges) it tied, 30 of 60 (docs/alps.md, fifth round).
+optimizer runs: about a sixth of `alps`' time. Judged blind against `alps` on the gallery (20 pairs,
+3 judges) it tied, 30 of 60 (docs/alps.md, fifth round). Its triangles are thinning's, without `alps`'
+fairness and smallest-angle guarantees (mean fairness ~0.71, some angles under 10°).
 
 Without a palette there is no plan, and `fast` is `thinning` with mean colors; with ``colors`` 'softmax'
 or 'mean' the faces keep thinning's own coloring.
