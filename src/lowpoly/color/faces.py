@@ -55,7 +55,7 @@ def face_colors(
         for k in range(3):
             channel = image[:, :, k].ravel()
             sums[:, k] = np.bincount(ids, weights=channel if keep.all() else channel[keep], minlength=F)
-        return _means(mesh, image, sums, counts)
+        return means_from_sums(mesh, image, sums, counts)
     pix = image.reshape(-1, 3).astype(np.float64)
     ids, pix = ids[keep], pix[keep]
     if len(ids):
@@ -73,10 +73,10 @@ def face_colors(
         ids, pix = ids[sel], pix[sel]
     counts = np.bincount(ids, minlength=F).astype(np.float64)
     sums = np.stack([np.bincount(ids, weights=pix[:, k], minlength=F) for k in range(3)], axis=1)
-    return _means(mesh, image, sums, counts)
+    return means_from_sums(mesh, image, sums, counts)
 
 
-def _means(mesh, image, sums, counts) -> np.ndarray:
+def means_from_sums(mesh, image, sums, counts) -> np.ndarray:
     """Per-face means from sums and counts; faces that cover no pixel centre take the pixel under their
     centroid."""
     out = sums / np.maximum(counts, 1)[:, None]

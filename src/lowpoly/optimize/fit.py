@@ -47,7 +47,7 @@ import torch
 from numba import njit
 
 from .. import geometry
-from ..color.faces import SOLVES, face_colors
+from ..color.faces import SOLVES, face_colors, means_from_sums
 from ..mesh import Mesh
 from ..render.raster import face_ids
 from .raster import rasterize
@@ -120,15 +120,7 @@ def _step_colors(mesh: Mesh, image: np.ndarray, sums: tuple[np.ndarray, np.ndarr
     """`mean_colors` of `mesh` over `image` from the image's `_prefix_sums`: the same pixel-centre means, in
     time proportional to the faces' rows rather than to the image's pixels (a tenth of a step's time)."""
     cnt, total, _ = _sums_kernel(np.ascontiguousarray(mesh.vertices[mesh.faces], np.float64), *sums)
-    out = total / np.maximum(cnt, 1)[:, None]
-    empty = cnt == 0
-    if empty.any():  # faces that hold no pixel centre take the pixel under their centroid, as face_colors
-        c = mesh.centroids[empty]
-        out[empty] = image[
-            np.clip(c[:, 1].astype(int), 0, image.shape[0] - 1),
-            np.clip(c[:, 0].astype(int), 0, image.shape[1] - 1),
-        ]
-    return np.clip(out, 0.0, 1.0)
+    return means_from_sums(mesh, image, total, cnt)  # an empty face: the pixel under its centroid
 
 
 @njit(cache=True)
@@ -399,7 +391,7 @@ def relocate(
     out = Mesh(verts[alive], (np.cumsum(alive) - 1)[faces], mesh.width, mesh.height)
     if out.n_faces != mesh.n_faces or not out.is_valid():
         return mesh  # defensive: a move the local checks could not see
-    return out.replace(colors=mean_colors(out, image), meta=mesh.meta)
+    return out.replace(colors=_step_colors(out, image, (prefix, prefix2)), meta=mesh.meta)
 
 
 def _prefix_sums(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
