@@ -168,6 +168,7 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
     from ..optimize.guidance import ImageGuidance
     from ..optimize.modes import mirror
     from ..optimize.optimizer import optimize
+    from ..optimize.polish import polish
 
     torch.manual_seed(seed)
     hgt, wid = image.shape[:2]
@@ -230,6 +231,8 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
         out = (res.hard_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
         )
+        if hard and not (symmetry or fixed):  # fairer triangles where that changes no pixel
+            out = polish(out, min_area=min_area, min_angle=cfg.min_angle)
         if symmetry:
             out = mirror(out)
         # final check: valid, and no sliver under the area floor (a MeshError is a bug, never a warning)

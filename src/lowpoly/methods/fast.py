@@ -7,8 +7,9 @@ density), so the mesh spends its faces on the subject and along the plan's bound
 photo's own edges; each face then takes the plan's majority color, the background is calmed, stray islands
 merged and the subject shaded in facets (`Plan.finished_index`, as `alps` finishes its argmax result). No
 optimizer runs: about a sixth of `alps`' time. Judged blind against `alps` on the gallery (20 pairs,
-3 judges) it tied, 30 of 60 (docs/alps.md, fifth round). Its triangles are thinning's, without `alps`'
-fairness and smallest-angle guarantees (mean fairness ~0.71, some angles under 10°).
+3 judges) it tied, 30 of 60 (docs/alps.md, fifth round). Its triangles are thinning's, made fairer where
+that changes no pixel (`lowpoly.optimize.polish`: mean fairness ~0.71 → ~0.82 on the gallery), without
+`alps`' fairness and smallest-angle guarantees (some angles under 10°).
 
 Without a palette there is no plan, and `fast` is `thinning` with mean colors; with ``colors`` 'softmax'
 or 'mean' the faces keep thinning's own coloring.
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..optimize.polish import polish
 from ..plan import Plan, color_plan
 from .registry import Option, register
 from .thinning import run as thinning
@@ -75,4 +77,5 @@ def run(image, faces, coloring, rng, progress, plan=True):
     if not hard:
         return mesh
     idx = plan.finished_index(mesh, image)
-    return mesh.replace(colors=pal.colors[idx], palette=pal, palette_index=idx)
+    # thinning's triangles made fairer where that changes no pixel (inside one color)
+    return polish(mesh.replace(colors=pal.colors[idx], palette=pal, palette_index=idx))
