@@ -231,7 +231,9 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
         out = (res.hard_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
         )
-        if hard and not (symmetry or fixed):  # fairer triangles where that changes no pixel
+        # fairer triangles where that changes no pixel; refine_steps=0 keeps the paper's argmax, on the
+        # softmax geometry, and the tied modes keep their ties
+        if hard and cfg.refine_steps > 0 and not (symmetry or fixed):
             out = polish(out, min_area=min_area, min_angle=cfg.min_angle)
         if symmetry:
             out = mirror(out)
