@@ -105,6 +105,20 @@ def boundary_edges(faces: np.ndarray) -> np.ndarray:
     return half[counts[inverse] == 1]
 
 
+def vertex_faces(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each vertex's faces (its star), as (faces, first, deg): vertex i's are ``faces[first[i] : first[i] +
+    deg[i]]``, in increasing face order.
+
+    >>> faces, first, deg = vertex_faces(np.array([[0, 1, 2], [0, 2, 3]]), 4)
+    >>> faces[first[2] : first[2] + deg[2]].tolist(), deg.tolist()
+    ([0, 1], [2, 1, 2, 1])
+    """
+    f = np.asarray(faces).ravel()
+    order = np.argsort(f, kind="stable")
+    deg = np.bincount(f, minlength=n_vertices)
+    return order // 3, np.cumsum(deg) - deg, deg
+
+
 def vertex_angle_sums(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Sum of the face angles around each vertex (2π inside a flat mesh, π on a border side, π/2 at corners)."""
     ang = angles(vertices, faces)

@@ -238,17 +238,10 @@ def _floors_ok(v: np.ndarray, tris: np.ndarray, min_area: float, min_angle: floa
     return ok & (geometry.angles(v, tris).min(1) >= min_angle)
 
 
-def _stars(f: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each vertex's faces: vertex i's are ``faces[first[i] : first[i] + deg[i]]`` (faces, first, deg)."""
-    order = np.argsort(f.ravel(), kind="stable")
-    deg = np.bincount(f.ravel(), minlength=n_vertices)
-    return np.repeat(np.arange(len(f)), 3)[order], np.cumsum(deg) - deg, deg
-
-
 def _removals(v, f, sse, interior, stars, prefix, prefix2, min_area, min_angle):
     """For every interior vertex, the cheapest valid half-edge collapse into a neighbour: (vertex, target,
     error increase), cheapest first. The increase is exact: the squared error about the pixel-centre means of
-    the faces the collapse leaves, minus that of the vertex's star (`stars`: `_stars`)."""
+    the faces the collapse leaves, minus that of the vertex's star (`stars`: `geometry.vertex_faces`)."""
     inc_t, first, deg = stars
     star_sse = np.bincount(f.ravel(), weights=np.repeat(sse, 3), minlength=len(v))
     a = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])  # every directed edge a→u of a face, once per side
@@ -342,7 +335,7 @@ def relocate(
     ang = math.radians(min_angle)
     interior = np.ones(len(v), bool)
     interior[mesh.boundary_vertices] = False
-    stars = _stars(f, len(v))
+    stars = geometry.vertex_faces(f, len(v))
     gone, into, cost = _removals(v, f, sse, interior, stars, prefix, prefix2, min_area, ang)
     pts, old, newt, gain = _insertions(v, f, sse, prefix, prefix2, min_area, ang)
     inc_t, first, deg = stars

@@ -72,11 +72,11 @@ def _star(V, F, fidx, s, e, v, qx, qy, min_angle):
 
 
 @njit(cache=True)
-def _move_vertices(V, F, key, starts, fidx, on_x, on_y, min_area, min_angle, steps):
+def _move_vertices(V, F, key, fidx, first, deg, on_x, on_y, min_area, min_angle, steps):
     """One Gauss-Seidel sweep of vertex moves inside one-colored stars; returns how many moved."""
     moved = 0
     for v in range(len(V)):
-        s, e = starts[v], starts[v + 1]
+        s, e = first[v], first[v] + deg[v]
         if e == s or (on_x[v] and on_y[v]):
             continue
         one = True
@@ -165,13 +165,10 @@ def _flip_edges(V, F, key, edges, sides, min_area, min_angle):
 
 
 def _color_key(mesh) -> np.ndarray:
-    """(F,) equal for faces of exactly one color (and one palette index)."""
-    parts = [np.zeros((mesh.n_faces, 1))]
-    if mesh.colors is not None:
-        parts.append(np.asarray(mesh.colors, np.float64))
+    """(F,) equal for faces of exactly one color (and one palette index, when the mesh has them)."""
+    rows = mesh.colors
     if mesh.palette_index is not None:
-        parts.append(np.asarray(mesh.palette_index, np.float64)[:, None])
-    rows = np.concatenate(parts, axis=1)
+        rows = np.concatenate([rows, mesh.palette_index[:, None].astype(np.float64)], axis=1)
     return np.unique(rows, axis=0, return_inverse=True)[1].ravel().astype(np.int64)
 
 
@@ -193,11 +190,10 @@ def polish(mesh, min_area: float | None = None, min_angle: float = MIN_ANGLE, sw
     on_x, on_y = on_x | pinned, on_y | pinned
     steps = np.array(STEPS)
     for _ in range(sweeps):
-        order = np.argsort(F.ravel(), kind="stable")
-        starts = np.searchsorted(F.ravel()[order], np.arange(len(V) + 1)).astype(np.int64)
-        moved = _move_vertices(V, F, key, starts, order // 3, on_x, on_y, floor, min_angle, steps)
+        fidx, first, deg = geometry.vertex_faces(F, len(V))
+        moved = _move_vertices(V, F, key, fidx, first, deg, on_x, on_y, floor, min_angle, steps)
         edges, sides = geometry.edge_faces(F)
-        flips = _flip_edges(V, F, key, edges.astype(np.int64), sides.astype(np.int64), floor, min_angle)
+        flips = _flip_edges(V, F, key, edges, sides, floor, min_angle)
         if moved == 0 and flips == 0:
             break
     # flips keep each face's row, and both faces of a flip share their color: the color arrays stay valid
