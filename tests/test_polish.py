@@ -89,7 +89,7 @@ def test_a_thin_pair_of_one_color_flips_and_of_two_colors_does_not():
 @pytest.mark.parametrize("method", ["alps", "fast"])
 def test_art_methods_end_polished_with_the_same_picture(method, monkeypatch):
     """`alps`' argmax result and `fast`'s are polished: the same run without the polish draws the same
-    pixels with less fair triangles."""
+    pixels with less fair triangles (alps' rebalancing after the polish, which may change a few, left out)."""
     import lowpoly.optimize.polish as module
     from lowpoly import stylize
 
@@ -99,9 +99,11 @@ def test_art_methods_end_polished_with_the_same_picture(method, monkeypatch):
     kw = dict(method=method, faces=96, palette="borkfest", seed=2)
     if method == "alps":
         kw.update(steps=30, refine_steps=10)
-    polished = stylize(img, **kw)
     import lowpoly.methods.fast as fast
+    import lowpoly.optimize.rebalance as rebalance
 
+    monkeypatch.setattr(rebalance, "rebalance", lambda mesh, **_: mesh)  # the step that may change pixels
+    polished = stylize(img, **kw)
     monkeypatch.setattr(module, "polish", lambda mesh, **_: mesh)  # alps imports it at each call
     monkeypatch.setattr(fast, "polish", lambda mesh, **_: mesh)
     raw = stylize(img, **kw)

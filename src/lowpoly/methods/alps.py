@@ -169,6 +169,7 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
     from ..optimize.modes import mirror
     from ..optimize.optimizer import optimize
     from ..optimize.polish import polish
+    from ..optimize.rebalance import rebalance
 
     torch.manual_seed(seed)
     hgt, wid = image.shape[:2]
@@ -205,12 +206,13 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
     # flips make none under min_area: on a tiny image whose first mesh already has smaller faces, the floor
     # the result can promise is that mesh's smallest face
     floor = 0.5 * min(min_area, float(mesh.areas.min()))
+    opt_cfg = cfg.optimizer(min_area, cfg.refine_steps)
     res = optimize(
         mesh,
         guide,
         field,
         faces=target_faces,
-        config=cfg.optimizer(min_area, cfg.refine_steps),
+        config=opt_cfg,
         density=dens_opt,
         locked=locked,
         mirror=symmetry,
@@ -231,10 +233,12 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
         out = (res.hard_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
         )
-        # fairer triangles where that changes no pixel; refine_steps=0 keeps the paper's argmax, on the
-        # softmax geometry, and the tied modes keep their ties
+        # fairer triangles where that changes no pixel, then vertices moved from where they are least needed
+        # to where they are most until the fairness target is met (a few hundred pixels change at most);
+        # refine_steps=0 keeps the paper's argmax, on the softmax geometry, and the tied modes their ties
         if hard and cfg.refine_steps > 0 and not (symmetry or fixed):
             out = polish(out, min_area=min_area, min_angle=cfg.min_angle)
+            out = rebalance(out, min_area=min_area, min_angle=cfg.min_angle, target=opt_cfg.refine_fairness)
         if symmetry:
             out = mirror(out)
         # final check: valid, and no sliver under the area floor (a MeshError is a bug, never a warning)

@@ -72,48 +72,96 @@ def _star(V, F, fidx, s, e, v, qx, qy, min_angle):
 
 
 @njit(cache=True)
+def _move_vertex(V, F, key, fidx, s, e, v, on_x, on_y, min_area, min_angle, steps):
+    """Move vertex v (star: faces fidx[s:e]) to the fairest allowed candidate if its star has one color;
+    returns whether it moved."""
+    if e == s or (on_x[v] and on_y[v]):
+        return False
+    for k in range(s + 1, e):
+        if key[fidx[k]] != key[fidx[s]]:
+            return False
+    f0, _, ang0, under0 = _star(V, F, fidx, s, e, v, V[v, 0], V[v, 1], min_angle)
+    # candidates: the mean apex of the equilateral triangles on the star's outer edges, and the ring's mean
+    apx, apy, rx, ry = 0.0, 0.0, 0.0, 0.0
+    for k in range(s, e):
+        f = fidx[k]
+        p = 0 if F[f, 0] == v else (1 if F[f, 1] == v else 2)
+        a, b = F[f, (p + 1) % 3], F[f, (p + 2) % 3]
+        mx, my = 0.5 * (V[a, 0] + V[b, 0]), 0.5 * (V[a, 1] + V[b, 1])
+        dx, dy = V[b, 0] - V[a, 0], V[b, 1] - V[a, 1]
+        # (v, a, b) has positive area: v lies left of a -> b, where (-dy, dx) points
+        apx += mx - dy * np.sqrt(3.0) / 2.0
+        apy += my + dx * np.sqrt(3.0) / 2.0
+        rx += mx
+        ry += my
+    n = e - s
+    best, bx, by = f0 + TOL, V[v, 0], V[v, 1]
+    for c in range(2):
+        cx, cy = (apx / n, apy / n) if c == 0 else (rx / n, ry / n)
+        for t in steps:
+            qx = V[v, 0] if on_x[v] else V[v, 0] + t * (cx - V[v, 0])
+            qy = V[v, 1] if on_y[v] else V[v, 1] + t * (cy - V[v, 1])
+            fs, amin, ang, under = _star(V, F, fidx, s, e, v, qx, qy, min_angle)
+            if amin < min_area or ang < min(min_angle, ang0) or under > under0:
+                continue
+            if fs > best:
+                best, bx, by = fs, qx, qy
+    if bx == V[v, 0] and by == V[v, 1]:
+        return False
+    V[v, 0], V[v, 1] = bx, by
+    return True
+
+
+@njit(cache=True)
 def _move_vertices(V, F, key, fidx, first, deg, on_x, on_y, min_area, min_angle, steps):
     """One Gauss-Seidel sweep of vertex moves inside one-colored stars; returns how many moved."""
     moved = 0
     for v in range(len(V)):
-        s, e = first[v], first[v] + deg[v]
-        if e == s or (on_x[v] and on_y[v]):
-            continue
-        one = True
-        for k in range(s + 1, e):
-            one &= key[fidx[k]] == key[fidx[s]]
-        if not one:
-            continue
-        f0, _, ang0, under0 = _star(V, F, fidx, s, e, v, V[v, 0], V[v, 1], min_angle)
-        # candidates: the mean apex of the equilateral triangles on the star's outer edges, and the ring's mean
-        apx, apy, rx, ry = 0.0, 0.0, 0.0, 0.0
-        for k in range(s, e):
-            f = fidx[k]
-            p = 0 if F[f, 0] == v else (1 if F[f, 1] == v else 2)
-            a, b = F[f, (p + 1) % 3], F[f, (p + 2) % 3]
-            mx, my = 0.5 * (V[a, 0] + V[b, 0]), 0.5 * (V[a, 1] + V[b, 1])
-            dx, dy = V[b, 0] - V[a, 0], V[b, 1] - V[a, 1]
-            # (v, a, b) has positive area: v lies left of a -> b, where (-dy, dx) points
-            apx += mx - dy * np.sqrt(3.0) / 2.0
-            apy += my + dx * np.sqrt(3.0) / 2.0
-            rx += mx
-            ry += my
-        n = e - s
-        best, bx, by = f0 + TOL, V[v, 0], V[v, 1]
-        for c in range(2):
-            cx, cy = (apx / n, apy / n) if c == 0 else (rx / n, ry / n)
-            for t in steps:
-                qx = V[v, 0] if on_x[v] else V[v, 0] + t * (cx - V[v, 0])
-                qy = V[v, 1] if on_y[v] else V[v, 1] + t * (cy - V[v, 1])
-                fs, amin, ang, under = _star(V, F, fidx, s, e, v, qx, qy, min_angle)
-                if amin < min_area or ang < min(min_angle, ang0) or under > under0:
-                    continue
-                if fs > best:
-                    best, bx, by = fs, qx, qy
-        if bx != V[v, 0] or by != V[v, 1]:
-            V[v, 0], V[v, 1] = bx, by
-            moved += 1
+        moved += _move_vertex(V, F, key, fidx, first[v], first[v] + deg[v], v, on_x, on_y, min_area, min_angle,
+                              steps)  # fmt: skip
     return moved
+
+
+@njit(cache=True)
+def _try_flip(V, F, key, i, j, a, b, min_area, min_angle):
+    """Flip the edge (a, b) between faces i and j to the quad's other diagonal if both have one color and the
+    flip is fairer and allowed; returns whether it flipped."""
+    if key[i] != key[j]:
+        return False
+    c = F[i, 0] + F[i, 1] + F[i, 2] - a - b
+    d = F[j, 0] + F[j, 1] + F[j, 2] - a - b
+    old_a = 0.0
+    old_f = 0.0
+    old_ang = np.inf
+    old_under = 0
+    for f in (i, j):
+        ar, fa, an = _face_stats(V[F[f, 0], 0], V[F[f, 0], 1], V[F[f, 1], 0], V[F[f, 1], 1],
+                                 V[F[f, 2], 0], V[F[f, 2], 1])  # fmt: skip
+        old_a += ar
+        old_f += fa
+        old_ang = min(old_ang, an)
+        old_under += an < min_angle
+    new = np.empty((2, 3), np.int64)
+    new_a, new_f, new_ang, new_under, ok = 0.0, 0.0, np.inf, 0, True
+    for t in range(2):
+        x, y, z = (c, d, a) if t == 0 else (d, c, b)
+        ar, fa, an = _face_stats(V[x, 0], V[x, 1], V[y, 0], V[y, 1], V[z, 0], V[z, 1])
+        if ar < 0:  # orient it positively
+            x, y = y, x
+            ar, fa = -ar, -fa
+        new[t, 0], new[t, 1], new[t, 2] = x, y, z
+        ok &= ar >= min_area
+        new_a += ar
+        new_f += fa
+        new_ang = min(new_ang, an)
+        new_under += an < min_angle
+    # the other diagonal tiles the same quad only when the quad is convex: then the areas agree
+    ok &= abs(new_a - old_a) <= 1e-9 * max(old_a, 1.0)
+    ok &= new_ang >= min(min_angle, old_ang) and new_under <= old_under
+    if not (ok and new_f > old_f + TOL):
+        return False
+    F[i], F[j] = new[0], new[1]
+    return True
 
 
 @njit(cache=True)
@@ -124,41 +172,9 @@ def _flip_edges(V, F, key, edges, sides, min_area, min_angle):
     flips = 0
     for k in range(len(edges)):
         i, j = sides[k, 0], sides[k, 1]
-        if j < 0 or used[i] or used[j] or key[i] != key[j]:
+        if j < 0 or used[i] or used[j]:
             continue
-        a, b = edges[k, 0], edges[k, 1]
-        c = F[i, 0] + F[i, 1] + F[i, 2] - a - b
-        d = F[j, 0] + F[j, 1] + F[j, 2] - a - b
-        old_a = 0.0
-        old_f = 0.0
-        old_ang = np.inf
-        old_under = 0
-        for f in (i, j):
-            ar, fa, an = _face_stats(V[F[f, 0], 0], V[F[f, 0], 1], V[F[f, 1], 0], V[F[f, 1], 1],
-                                     V[F[f, 2], 0], V[F[f, 2], 1])  # fmt: skip
-            old_a += ar
-            old_f += fa
-            old_ang = min(old_ang, an)
-            old_under += an < min_angle
-        new = np.empty((2, 3), np.int64)
-        new_a, new_f, new_ang, new_under, ok = 0.0, 0.0, np.inf, 0, True
-        for t in range(2):
-            x, y, z = (c, d, a) if t == 0 else (d, c, b)
-            ar, fa, an = _face_stats(V[x, 0], V[x, 1], V[y, 0], V[y, 1], V[z, 0], V[z, 1])
-            if ar < 0:  # orient it positively
-                x, y = y, x
-                ar, fa = -ar, -fa
-            new[t, 0], new[t, 1], new[t, 2] = x, y, z
-            ok &= ar >= min_area
-            new_a += ar
-            new_f += fa
-            new_ang = min(new_ang, an)
-            new_under += an < min_angle
-        # the other diagonal tiles the same quad only when the quad is convex: then the areas agree
-        ok &= abs(new_a - old_a) <= 1e-9 * max(old_a, 1.0)
-        ok &= new_ang >= min(min_angle, old_ang) and new_under <= old_under
-        if ok and new_f > old_f + TOL:
-            F[i], F[j] = new[0], new[1]
+        if _try_flip(V, F, key, i, j, edges[k, 0], edges[k, 1], min_area, min_angle):
             used[i] = used[j] = True
             flips += 1
     return flips
@@ -172,6 +188,20 @@ def _color_key(mesh) -> np.ndarray:
     return np.unique(rows, axis=0, return_inverse=True)[1].ravel().astype(np.int64)
 
 
+def pinned_sides(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(V,) masks of the vertices whose x, and whose y, may not move: those on a vertical, a horizontal image
+    side (both for a corner). A vertex on the mesh's outline slides only along an image side that both its
+    outline edges follow (always so for a mesh that tiles the image); any other outline vertex stays put."""
+    V = mesh.vertices
+    on_x = (np.abs(V[:, 0]) <= TOL) | (np.abs(V[:, 0] - mesh.width) <= TOL)
+    on_y = (np.abs(V[:, 1]) <= TOL) | (np.abs(V[:, 1] - mesh.height) <= TOL)
+    pinned = np.zeros(len(V), bool)
+    for a, b in np.asarray(mesh.boundary_edges):
+        along = (on_x[a] and on_x[b] and V[a, 0] == V[b, 0]) or (on_y[a] and on_y[b] and V[a, 1] == V[b, 1])
+        pinned[[a, b]] |= not along
+    return on_x | pinned, on_y | pinned
+
+
 def polish(mesh, min_area: float | None = None, min_angle: float = MIN_ANGLE, sweeps: int = SWEEPS):
     """The same picture with fairer triangles (see the module docstring): a new Mesh with moved vertices and
     flipped one-colored edges; faces keep their colors, and vertex and face counts stay."""
@@ -179,15 +209,7 @@ def polish(mesh, min_area: float | None = None, min_angle: float = MIN_ANGLE, sw
     F = np.array(mesh.faces, np.int64)
     key = _color_key(mesh)
     floor = float(mesh.areas.min()) if min_area is None else min(float(min_area), float(mesh.areas.min()))
-    on_x = (np.abs(V[:, 0]) <= TOL) | (np.abs(V[:, 0] - mesh.width) <= TOL)
-    on_y = (np.abs(V[:, 1]) <= TOL) | (np.abs(V[:, 1] - mesh.height) <= TOL)
-    # a vertex on the mesh's outline slides only along an image side that both its outline edges follow
-    # (always so for a mesh that tiles the image); any other outline vertex stays where it is
-    pinned = np.zeros(len(V), bool)
-    for a, b in np.asarray(mesh.boundary_edges):
-        along = (on_x[a] and on_x[b] and V[a, 0] == V[b, 0]) or (on_y[a] and on_y[b] and V[a, 1] == V[b, 1])
-        pinned[[a, b]] |= not along
-    on_x, on_y = on_x | pinned, on_y | pinned
+    on_x, on_y = pinned_sides(mesh)
     steps = np.array(STEPS)
     for _ in range(sweeps):
         fidx, first, deg = geometry.vertex_faces(F, len(V))
@@ -200,4 +222,4 @@ def polish(mesh, min_area: float | None = None, min_angle: float = MIN_ANGLE, sw
     return mesh.replace(vertices=V, faces=F, colors=mesh.colors, palette_index=mesh.palette_index)
 
 
-__all__ = ["polish"]
+__all__ = ["pinned_sides", "polish"]
