@@ -40,6 +40,20 @@ def under(mesh, degrees=10.0):
     return int((np.degrees(mesh.angles.min(axis=1)) < degrees).sum())
 
 
+def with_and_without(monkeypatch, module, name):
+    """`alps` on a small disc on a textured ground, then again with `module.name` (a finishing step, which
+    alps imports at each call) replaced by the identity: (with, without)."""
+    from lowpoly import stylize
+
+    from .test_plan import disc_on_ground
+
+    img, _ = disc_on_ground(size=96)
+    kw = dict(method="alps", faces=96, palette="borkfest", seed=2, steps=30, refine_steps=10)
+    out = stylize(img, **kw)
+    monkeypatch.setattr(module, name, lambda mesh, **_: mesh)
+    return out, stylize(img, **kw)
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**16), n=st.integers(3, 60), n_colors=st.integers(1, 3))
 def test_polish_keeps_the_picture_and_never_makes_worse_triangles(seed, n, n_colors):

@@ -9,7 +9,7 @@ from lowpoly.optimize.polish import polish
 from lowpoly.optimize.rebalance import rebalance
 from lowpoly.triangulate import delaunay
 
-from .test_polish import picture, random_colored_mesh, under
+from .test_polish import picture, random_colored_mesh, under, with_and_without
 
 
 def color_areas(mesh, n=3):
@@ -80,15 +80,8 @@ def test_alps_ends_rebalanced_and_changes_the_picture_by_its_cuts_only(monkeypat
     """`alps`' argmax result is rebalanced after the polish: fairer, the same face count, and its color areas
     differ from the polished result's by no more than the cuts."""
     import lowpoly.optimize.rebalance as module
-    from lowpoly import stylize
 
-    from .test_plan import disc_on_ground
-
-    img, _ = disc_on_ground(size=96)
-    kw = dict(method="alps", faces=96, palette="borkfest", seed=2, steps=30, refine_steps=10)
-    out = stylize(img, **kw)
-    monkeypatch.setattr(module, "rebalance", lambda mesh, **_: mesh)  # alps imports it at each call
-    polished = stylize(img, **kw)
+    out, polished = with_and_without(monkeypatch, module, "rebalance")
     out.validate()
     assert out.n_faces == polished.n_faces == 96
     info = out.meta["rebalance"]

@@ -170,6 +170,7 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
     from ..optimize.optimizer import optimize
     from ..optimize.polish import polish
     from ..optimize.rebalance import rebalance
+    from ..optimize.straighten import straighten
 
     torch.manual_seed(seed)
     hgt, wid = image.shape[:2]
@@ -233,10 +234,11 @@ def _alps(image, faces, cfg: AlpsConfig, *, palette, rng, seed, progress, guidan
         out = (res.hard_mesh if hard else res.mesh).replace(
             colors=cols, palette=pal if keep else None, palette_index=idx if keep else None
         )
-        # fairer triangles where that changes no pixel, then vertices moved from where they are least needed
-        # to where they are most until the fairness target is met (a few hundred pixels change at most);
+        # the outlines' wobbles straightened, fairer triangles where that changes no pixel, then vertices
+        # moved from where they are least needed to where they are most until the fairness target is met;
         # refine_steps=0 keeps the paper's argmax, on the softmax geometry, and the tied modes their ties
         if hard and cfg.refine_steps > 0 and not (symmetry or fixed):
+            out = straighten(out, min_area=min_area, min_angle=cfg.min_angle)
             out = polish(out, min_area=min_area, min_angle=cfg.min_angle)
             out = rebalance(out, min_area=min_area, min_angle=cfg.min_angle, target=opt_cfg.refine_fairness)
         if symmetry:
