@@ -40,15 +40,17 @@ def under(mesh, degrees=10.0):
     return int((np.degrees(mesh.angles.min(axis=1)) < degrees).sum())
 
 
-def with_and_without(monkeypatch, module, name):
-    """`alps` on a small disc on a textured ground, then again with `module.name` (a finishing step, which
-    alps imports at each call) replaced by the identity: (with, without)."""
+def with_and_without(monkeypatch, module, name, method="alps"):
+    """`method` on a small disc on a textured ground, then again with `module.name` (a finishing step)
+    replaced by the identity: (with, without)."""
     from lowpoly import stylize
 
     from .test_plan import disc_on_ground
 
     img, _ = disc_on_ground(size=96)
-    kw = dict(method="alps", faces=96, palette="borkfest", seed=2, steps=30, refine_steps=10)
+    kw = dict(method=method, faces=96, palette="borkfest", seed=2)
+    if method == "alps":
+        kw.update(steps=30, refine_steps=10)
     out = stylize(img, **kw)
     monkeypatch.setattr(module, name, lambda mesh, **_: mesh)
     return out, stylize(img, **kw)

@@ -1,6 +1,7 @@
 """Straighter outlines: two-color boundary wobbles moved onto their chords (lowpoly.optimize.straighten)."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -71,11 +72,15 @@ def test_a_corner_stays():
     assert np.array_equal(straighten(m).vertices[2], [27.0, 20.0])
 
 
-def test_alps_ends_with_straighter_outlines(monkeypatch):
-    """`alps`' argmax result is straightened before the polish: the same run without it has other vertices."""
+@pytest.mark.parametrize("method", ["alps", "fast"])
+def test_art_methods_end_with_straighter_outlines(method, monkeypatch):
+    """`alps`' argmax result and `fast`'s are straightened before the polish: the same run without it has
+    other vertices."""
+    import lowpoly.methods.fast as fast
     import lowpoly.optimize.straighten as module
 
-    out, plain = with_and_without(monkeypatch, module, "straighten")
+    out, plain = with_and_without(monkeypatch, fast if method == "fast" else module, "straighten", method)
     out.validate()
     assert out.n_faces == plain.n_faces == 96
     assert out.meta["straighten"]["moves"] > 0 and "straighten" not in plain.meta
+    assert not np.array_equal(out.vertices, plain.vertices)

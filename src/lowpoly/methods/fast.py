@@ -5,8 +5,8 @@ The color plan (`lowpoly.plan`: subject, bold parts, palette colors chosen per p
 candidates (`--weight-mode scale`: importance × (1 + 4w), w half the subject mask and half the plan's
 density), so the mesh spends its faces on the subject and along the plan's boundaries while following the
 photo's own edges; each face then takes the plan's majority color, the background is calmed, stray islands
-merged and the subject shaded in facets (`Plan.finished_index`, as `alps` finishes its argmax result). No
-optimizer runs: about a sixth of `alps`' time. Judged blind against `alps` on the gallery (20 pairs,
+merged and the subject shaded in facets (`Plan.finished_index`, as `alps` finishes its argmax result), and
+the outlines' wobbles are straightened (`lowpoly.optimize.straighten`, as `alps`). No optimizer runs: about a sixth of `alps`' time. Judged blind against `alps` on the gallery (20 pairs,
 3 judges) it tied, 30 of 60 (docs/alps.md, fifth round). Its triangles are thinning's, made fairer where
 that changes no pixel (`lowpoly.optimize.polish`: mean fairness ~0.71 → ~0.82 on the gallery), without
 `alps`' fairness and smallest-angle guarantees (some angles under 10°).
@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..optimize.polish import polish
+from ..optimize.straighten import straighten
 from ..plan import Plan, color_plan
 from .registry import Option, register
 from .thinning import run as thinning
@@ -77,5 +78,6 @@ def run(image, faces, coloring, rng, progress, plan=True):
     if not hard:
         return mesh
     idx = plan.finished_index(mesh, image)
-    # thinning's triangles made fairer where that changes no pixel (inside one color)
-    return polish(mesh.replace(colors=pal.colors[idx], palette=pal, palette_index=idx))
+    # the outlines' wobbles straightened (judged blind: "jagged", "sawtooth" before), then thinning's
+    # triangles made fairer where that changes no pixel (inside one color)
+    return polish(straighten(mesh.replace(colors=pal.colors[idx], palette=pal, palette_index=idx)))
