@@ -188,6 +188,13 @@ def _color_key(mesh) -> np.ndarray:
     return np.unique(rows, axis=0, return_inverse=True)[1].ravel().astype(np.int64)
 
 
+def area_floor(mesh, min_area: float | None) -> float:
+    """The smallest face a finishing step may leave: `min_area`, or the mesh's smallest face where that is
+    smaller already (None: the smallest face)."""
+    smallest = float(mesh.areas.min())
+    return smallest if min_area is None else min(float(min_area), smallest)
+
+
 def pinned_sides(mesh) -> tuple[np.ndarray, np.ndarray]:
     """(V,) masks of the vertices whose x, and whose y, may not move: those on a vertical, a horizontal image
     side (both for a corner). A vertex on the mesh's outline slides only along an image side that both its
@@ -208,7 +215,7 @@ def polish(mesh, min_area: float | None = None, min_angle: float = MIN_ANGLE, sw
     V = np.array(mesh.vertices, np.float64)
     F = np.array(mesh.faces, np.int64)
     key = _color_key(mesh)
-    floor = float(mesh.areas.min()) if min_area is None else min(float(min_area), float(mesh.areas.min()))
+    floor = area_floor(mesh, min_area)
     on_x, on_y = pinned_sides(mesh)
     steps = np.array(STEPS)
     for _ in range(sweeps):
@@ -222,4 +229,4 @@ def polish(mesh, min_area: float | None = None, min_angle: float = MIN_ANGLE, sw
     return mesh.replace(vertices=V, faces=F, colors=mesh.colors, palette_index=mesh.palette_index)
 
 
-__all__ = ["pinned_sides", "polish"]
+__all__ = ["area_floor", "pinned_sides", "polish"]

@@ -36,7 +36,18 @@ from numba import njit
 
 from .. import geometry
 from .config import OptimizeConfig
-from .polish import MIN_ANGLE, STEPS, TOL, _color_key, _face_stats, _move_vertex, _try_flip, pinned_sides
+from .polish import (
+    MIN_ANGLE,
+    STEPS,
+    TOL,
+    _color_key,
+    _face_stats,
+    _move_vertex,
+    _try_flip,
+    area_floor,
+    pinned_sides,
+)
+from .straighten import _boundary_neighbours
 
 BUDGET = 1 / 16  # of the mean face's area (32 px² at 512 faces on 512²): the most one collapse may change
 TARGET = OptimizeConfig.refine_fairness  # mean fairness at which it stops: the refinement's target
@@ -222,44 +233,31 @@ def _collapses(V, F, key, on_x, on_y, floor, budget, buf):
         n = _faces_of(F, v, buf)
         if n > 32:
             continue
-        k0, k1, two = key[buf[0]], -1, True
+        one = True
         for k in range(n):
-            if key[buf[k]] != k0:
-                if k1 == -1:
-                    k1 = key[buf[k]]
-                two &= key[buf[k]] == k1
-        if not two:
-            continue
-        # v's neighbours; on a boundary, those whose edge with v has a face of each color
-        m = 0
-        for k in range(n):
-            for t in range(3):
-                w = F[buf[k], t]
-                if w == v:
-                    continue
-                colors = 0
-                for j in range(n):
-                    f = buf[j]
-                    if F[f, 0] == w or F[f, 1] == w or F[f, 2] == w:
-                        colors += 1 if key[f] == k0 else 2
-                if k1 != -1 and colors != 3:
-                    continue
-                dup = False
-                for j in range(m):
-                    dup |= nbr[j] == w
-                if not dup and m < 64:
-                    nbr[m] = w
-                    m += 1
+            one &= key[buf[k]] == key[buf[0]]
         cut = 0.0
-        if k1 != -1:
-            if m != 2:
+        if one:  # inside one color: into any neighbour
+            m = 0
+            for k in range(n):
+                for t in range(3):
+                    w = F[buf[k], t]
+                    dup = w == v
+                    for j in range(m):
+                        dup |= nbr[j] == w
+                    if not dup:
+                        nbr[m] = w
+                        m += 1
+        else:  # on a two-color boundary: only along it, cutting off at most the budget
+            p, q = _boundary_neighbours(F, key, buf, 0, n, v)
+            if p < 0 or q < 0:
                 continue
-            p, q = nbr[0], nbr[1]
             cut = 0.5 * abs(
                 (V[p, 0] - V[v, 0]) * (V[q, 1] - V[v, 1]) - (V[p, 1] - V[v, 1]) * (V[q, 0] - V[v, 0])
             )
             if cut > budget:
                 continue
+            nbr[0], nbr[1], m = p, q, 2
         for j in range(m):
             g = _collapse_gain(V, F, key, v, nbr[j], buf, floor)
             if g > -np.inf and count < size:
@@ -326,9 +324,8 @@ def rebalance(
     F = np.array(mesh.faces, np.int64)
     key = _color_key(mesh)
     origin = np.arange(len(F))
-    floor = float(mesh.areas.min()) if min_area is None else min(float(min_area), float(mesh.areas.min()))
+    floor = area_floor(mesh, min_area)
     on_x, on_y = pinned_sides(mesh)
-    on_x, on_y = on_x.copy(), on_y.copy()
     steps = np.array(STEPS)
     buf = np.empty(4 * len(F) + 8, np.int64)
     cur = _score(V, F, min_angle)

@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from .. import geometry
-from .polish import MIN_ANGLE, _color_key, _star, pinned_sides
+from .polish import MIN_ANGLE, _color_key, _star, area_floor, pinned_sides
 
 TAU = 0.15  # a vertex closer than this fraction of its boundary neighbours' distance to their chord: a wobble
 CUT = 0.5  # of the mean face's area: the most one move may change the picture
@@ -115,7 +115,7 @@ def straighten(
     V = np.array(mesh.vertices, np.float64)
     F = np.asarray(mesh.faces, np.int64)
     key = _color_key(mesh)
-    floor = float(mesh.areas.min()) if min_area is None else min(float(min_area), float(mesh.areas.min()))
+    floor = area_floor(mesh, min_area)
     on_x, on_y = pinned_sides(mesh)
     fidx, first, deg = geometry.vertex_faces(F, len(V))
     most = cut * mesh.width * mesh.height / max(len(F), 1)
