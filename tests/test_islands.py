@@ -82,3 +82,40 @@ def test_calm_background_clears_larger_background_pieces_but_not_the_subject():
     idx[gap] = 1
     out = calm_background(m, idx, subject)
     assert (out[gap] == 1).all() and np.array_equal(out[subject], idx[subject])
+
+
+def test_a_background_piece_touching_the_subject_stays():
+    """A branch the bird perches on: a 6-face background piece that borders both the subject and the rest of
+    the background keeps its color, while the same piece away from the subject is calmed."""
+    from lowpoly.plan.islands import calm_background
+
+    m = grid_mesh(8)
+    c = m.vertices[m.faces].mean(axis=1)
+    perch = piece_of(m, 6)
+    subject = (c[:, 1] < 22) & ~np.isin(np.arange(m.n_faces), perch)  # the subject's lower edge
+    inner = m.edge_faces[m.edge_faces[:, 1] >= 0]
+    touches = {int(b if a in perch else a) for a, b in inner if (a in perch) != (b in perch)}
+    assert any(subject[f] for f in touches) and any(not subject[f] for f in touches)
+    idx = np.where(subject, 2, 0)
+    idx[perch] = 1
+    out = calm_background(m, idx, subject)
+    assert (out[perch] == 1).all()
+    far = c[:, 1] < 0  # no subject at all: the same piece is a stray one and goes
+    assert (calm_background(m, idx * 0 + np.isin(np.arange(m.n_faces), perch), far)[perch] == 0).all()
+
+
+def test_islands_merge_on_their_own_side_of_the_silhouette():
+    """A thin part of the subject whose facets took another tone (a handlebar against a wall) keeps a subject
+    color — its own, or the subject's it touches — never the background's it mostly touches, when the
+    silhouette is given."""
+    m = grid_mesh(8)
+    bar = piece_of(m, 2)
+    c = m.vertices[m.faces].mean(axis=1)
+    subject = c[:, 1] > 45  # the subject's body, at the top
+    subject[bar] = True
+    idx = np.where(subject, 2, 0)
+    idx[bar] = 1  # the bar's own tone: an island
+    assert (merge_islands(m, idx)[bar] == 0).all()  # without the silhouette it joins the wall
+    joined = merge_islands(m, idx, subject=subject)[bar]
+    assert (joined == 1).all() or (joined == 2).all()
+    assert not (joined == 0).any()

@@ -240,3 +240,69 @@ def test_cli_plan_flags(capsys, tmp_path):
         err = capsys.readouterr().err.strip().splitlines()
         assert rc == 2 and len(err) == 1 and "Traceback" not in err[0], err
         assert not o.exists()
+
+
+def eared_disc(size=256, seed=0):
+    """A disc with two pointed ears, on a textured ground: the ears are what a coarse estimate rounds off.
+    Their tips stand 0.15 of the radius (under the refinement's band) outside the disc."""
+    img, disc = disc_on_ground(size=size, seed=seed)
+    yy, xx = np.mgrid[:size, :size].astype(np.float64)
+    c, r = size / 2, size / 4
+    ears = np.zeros_like(disc)
+    for a in np.radians([-35.0, 35.0]):
+        u = np.array([np.sin(a), -np.cos(a)])  # from the centre towards the tip
+        along = (xx - c) * u[0] + (yy - c) * u[1]
+        across = np.abs(-(xx - c) * u[1] + (yy - c) * u[0])
+        ears |= (along > 0.85 * r) & (along < 1.15 * r) & (across < 0.12 * r * (1.15 * r - along) / (0.3 * r))
+    ears &= ~disc
+    img[ears] = img[size // 2, size // 2]
+    return img, disc, ears
+
+
+def test_the_silhouette_is_redrawn_along_the_photo():
+    from lowpoly.plan.subject import refine_silhouette
+
+    img, disc, ears = eared_disc()
+    mask = refine_silhouette(img, disc, seed=0)  # the coarse mask: the disc alone, no ears
+    ground = ~(disc | ears)
+    assert mask[ears].mean() > 0.8
+    assert mask[disc].mean() > 0.98 and mask[ground].mean() < 0.01
+    assert np.array_equal(mask, refine_silhouette(img, disc, seed=0))
+
+
+def test_the_region_smoothing_keeps_the_silhouette():
+    from lowpoly.plan.regions import mode_filter
+
+    rng = np.random.default_rng(1)
+    subject = np.zeros((40, 40), bool)
+    subject[10:30, 10:30] = True
+    subject[2:10, 18:20] = True  # a thin ear that a 5 × 5 majority would erase
+    labels = np.where(subject, 1 + (rng.random(subject.shape) < 0.3), 0)
+    is_bg = np.array([True, False, False])
+    out = mode_filter(labels, 3, 2, allowed=subject[None] != is_bg[:, None, None])
+    assert np.array_equal(is_bg[out], ~subject)
+    assert not np.array_equal(is_bg[mode_filter(labels, 3, 2)], ~subject)  # without it the ear goes
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**16),
+    w=st.integers(8, 80),
+    h=st.integers(8, 80),
+    cover=st.floats(0.0, 1.0),
+)
+def test_any_refined_silhouette_is_a_mask_without_new_holes(seed, w, h, cover):
+    import cv2
+
+    from lowpoly.plan.subject import refine_silhouette
+
+    rng = np.random.default_rng(seed)
+    img = rng.random((h, w, 3)).astype(np.float32)
+    coarse = cv2.GaussianBlur(rng.random((h, w)), (0, 0), 3) < np.quantile(rng.random((h, w)), cover)
+    out = refine_silhouette(img, coarse, seed=seed)
+    assert out.shape == (h, w) and out.dtype == bool
+    assert np.array_equal(out, refine_silhouette(img, coarse, seed=seed))
+    # every background pixel it gives joins the coarse background: no hole opens inside the figure
+    if (~out).any():
+        _, comp = cv2.connectedComponents((~out).astype(np.uint8), connectivity=4)
+        assert set(np.unique(comp[~out])) <= set(np.unique(comp[(~out) & ~coarse]))

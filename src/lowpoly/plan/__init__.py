@@ -112,9 +112,11 @@ class Plan:
         idx = self.face_index(mesh) if index is None else index
         feat, subj = self.on_features(mesh), self.face_subject(mesh)
         idx = calm_background(mesh, idx, subj, keep=feat)
-        idx = merge_islands(mesh, idx, keep=feat)
+        # islands merge on their own side of the silhouette: a handlebar's shaded facets join the scooter's
+        # colors, never the wall's, so thin parts of the subject keep their shape
+        idx = merge_islands(mesh, idx, keep=feat, subject=subj)
         idx = shade(mesh, idx, image, self.palette.oklab, subj, keep=feat)
-        return merge_islands(mesh, idx, keep=feat)
+        return merge_islands(mesh, idx, keep=feat, subject=subj)
 
     def face_index(self, mesh) -> np.ndarray:
         """(F,) the plan's majority palette index over each face's pixels of `mesh` (same size as the plan)."""
@@ -212,7 +214,7 @@ def color_plan(
     """
     from .assign import assign_colors
     from .regions import segment, smooth
-    from .subject import estimate_subject
+    from .subject import estimate_subject, refine_silhouette
 
     seed = check_seed(seed)
     detail = _detail(detail)
@@ -225,12 +227,14 @@ def color_plan(
     small = cv2.resize(image.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
     small_prior = None if prior is None else cv2.resize(prior, (sw, sh), interpolation=cv2.INTER_AREA)
     subj = estimate_subject(small, subject=small_prior, seed=seed)
+    mask = refine_silhouette(image, subj.mask, prior, seed=seed)
+    small_mask = cv2.resize(mask.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA) >= 0.5
     k_subject = int(round(2 + 5 * detail))
     k_background = 1 + (len(palette) >= 4) + (detail >= 0.3 and len(palette) >= 6)
     face_area = sw * sh / max(int(faces), 1)
     min_area = face_area * (3.0 - 2.4 * detail)
     lab = smooth(small)
-    labels, means, is_bg = segment(small, subj.mask, k_subject, k_background, min_area, seed, lab=lab)
+    labels, means, is_bg = segment(small, small_mask, k_subject, k_background, min_area, seed, lab=lab)
     n = len(means)
     area = np.bincount(labels.ravel(), minlength=n).astype(np.float64)
     lrange = tuple(np.percentile(lab[..., 0], [2, 98]))
@@ -242,7 +246,7 @@ def color_plan(
     index = _upsample_index(pal_small, len(palette), w, h)
     big = lambda a: cv2.resize(a.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)  # noqa: E731
     sal = cv2.resize(subj.saliency, (w, h), interpolation=cv2.INTER_LINEAR)
-    return Plan(index, big(subj.mask), sal, big(feat_small), palette)
+    return Plan(index, big(mask), sal, big(feat_small), palette)
 
 
 def _features(labels: np.ndarray, lightness: np.ndarray, n: int, min_area: float) -> np.ndarray:

@@ -92,7 +92,15 @@ def calm_background(
 ) -> np.ndarray:
     """(F,) palette indices with the background's pieces of up to `BACKGROUND_ISLAND_FACES` faces merged into
     the background color they share the longest border with. `subject` (F,) bool marks the subject's faces,
-    which stay as they are, as do `keep` faces; a background piece that only touches the subject (a gap between
-    legs) keeps its color too, so the silhouette never moves."""
-    fixed = subject if keep is None else subject | keep
+    which stay as they are, as do `keep` faces; a background piece that touches the subject (a branch it perches
+    on, a gap between legs) keeps its color too, so the silhouette never moves."""
+    ef = mesh.edge_faces
+    a, b = ef[:, 0], np.maximum(ef[:, 1], 0)
+    cross = (ef[:, 1] >= 0) & (subject[a] != subject[b])
+    fixed = subject.copy()
+    fixed[a[cross]] = fixed[b[cross]] = (
+        True  # the background's faces along the silhouette (their pieces stay)
+    )
+    if keep is not None:
+        fixed |= keep
     return merge_islands(mesh, index, keep=fixed, most=BACKGROUND_ISLAND_FACES, subject=subject)

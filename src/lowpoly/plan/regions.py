@@ -77,12 +77,15 @@ def _calm(x: np.ndarray, labels: np.ndarray, centers: np.ndarray) -> tuple[np.nd
     return labels, centers
 
 
-def mode_filter(labels: np.ndarray, n: int, radius: int) -> np.ndarray:
-    """Each pixel takes the most frequent label in its (2r+1)² window (ties: the lower label)."""
+def mode_filter(labels: np.ndarray, n: int, radius: int, allowed: np.ndarray | None = None) -> np.ndarray:
+    """Each pixel takes the most frequent label in its (2r+1)² window (ties: the lower label); with
+    `allowed` (n, H, W) bool, only among the labels allowed there."""
     if radius < 1:
         return labels
     size = 2 * radius + 1
     votes = np.stack([cv2.blur((labels == i).astype(np.float32), (size, size)) for i in range(n)])
+    if allowed is not None:
+        votes = np.where(allowed, votes, -1.0)
     return np.argmax(votes, axis=0)
 
 
@@ -156,7 +159,8 @@ def segment(
     is_bg = np.concatenate([np.full(len(c), not inside) for c, inside in parts])
     labels = labels.reshape(subject.shape)
     radius = max(1, int(round(MODE_RADIUS * np.sqrt(min_area))))
-    labels = mode_filter(labels, n, radius)
+    # each side votes among its own labels: the smoothing must not round off the silhouette (ears, a beak)
+    labels = mode_filter(labels, n, radius, allowed=subject[None] != is_bg[:, None, None])
     labels = merge_small(labels, lab[..., 0], n, min_area)
     counts = np.bincount(labels.ravel(), minlength=n)
     means = (

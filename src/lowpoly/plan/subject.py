@@ -37,6 +37,8 @@ from ..color.space import srgb_to_oklab
 SIGMA_COLOR = 0.10  # Oklab distance at which two superpixels stop looking alike (the paper's 10 CIELAB units)
 SIGMA_BNDCON = 1.0
 SIGMA_SPACE = 0.25  # as a fraction of the image diagonal
+REFINE_SIZE = 512  # the silhouette is redrawn at this working size (longer side)
+BAND = 0.03  # how far (of the longer side) the redrawn silhouette may move from the coarse one
 
 
 @dataclass(frozen=True)
@@ -150,6 +152,49 @@ def _clean(mask: np.ndarray, min_fraction: float = 0.01) -> np.ndarray:
     keep[1:] = areas >= max(min_fraction * mask.size, 1)
     keep[1 + int(np.argmax(areas))] = True
     return keep[lab]
+
+
+def refine_silhouette(
+    image: np.ndarray,
+    mask: np.ndarray,
+    prior: np.ndarray | None = None,
+    size: int = REFINE_SIZE,
+    seed: int = 0,
+) -> np.ndarray:
+    """The silhouette of a coarse subject `mask` redrawn along the photo's own edges, at up to `size` pixels.
+
+    The coarse estimate is made on a small copy from blocky superpixel saliency, which rounds off what sticks
+    out (ears, a beak's tip, handlebars). GrabCut, seeded with the coarse mask shrunk (sure subject) and grown
+    (sure background) by `BAND` of the image, decides the band between by color at the finer scale. Returns
+    (H', W') bool at the working size (the image's, when it is at most `size`)."""
+    h, w = image.shape[:2]
+    s = min(1.0, size / max(h, w))
+    sw, sh = max(8, int(round(w * s))), max(8, int(round(h * s)))
+    img = cv2.resize(image.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
+    m = cv2.resize(mask.astype(np.uint8), (sw, sh), interpolation=cv2.INTER_NEAREST)
+    if not m.any() or m.all():
+        return m.astype(bool)
+    r = max(1, int(round(BAND * max(sw, sh))))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    gc = np.where(m > 0, cv2.GC_PR_FGD, cv2.GC_PR_BGD).astype(np.uint8)
+    gc[cv2.erode(m, disc) > 0] = cv2.GC_FGD
+    gc[cv2.dilate(m, disc) == 0] = cv2.GC_BGD
+    if prior is not None:
+        p = cv2.resize(np.asarray(prior, np.float32), (sw, sh), interpolation=cv2.INTER_NEAREST)
+        gc[p >= 0.75] = cv2.GC_FGD
+        gc[p <= 0.25] = cv2.GC_BGD
+    if not (gc == cv2.GC_FGD).any() or not (gc == cv2.GC_BGD).any():
+        return m.astype(bool)
+    u8 = (np.clip(img, 0, 1) * 255).astype(np.uint8)
+    cv2.setRNGSeed(int(seed))
+    bgd, fgd = np.zeros((1, 65)), np.zeros((1, 65))
+    cv2.grabCut(u8[..., ::-1].copy(), gc, None, bgd, fgd, 3, cv2.GC_INIT_WITH_MASK)
+    out = (gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)
+    # the silhouette moves, but no hole opens inside the figure (a dark eye patch like a dark background):
+    # what left the subject stays out only where it joins the background
+    _, comp = cv2.connectedComponents((~out).astype(np.uint8), connectivity=4)
+    outside = np.unique(comp[(~out) & (m == 0)])
+    return _clean(out | ~np.isin(comp, outside))
 
 
 def estimate_subject(
