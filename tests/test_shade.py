@@ -77,3 +77,18 @@ def test_shading_is_palette_only_and_respects_kept_faces(seed, n_colors):
     ramp = ramp_of(pal.oklab)
     changed = out != base
     assert ((out[changed] == ramp[base[changed], 0]) | (out[changed] == ramp[base[changed], 1])).all()
+
+
+def test_the_finishing_is_flat_unless_shading_is_asked():
+    """`Plan.finished_index` keeps the plan's flat colors (the judged default); `shading=True` adds the
+    facets, the lit side of the orange square lighter and the shaded side darker."""
+    from lowpoly.plan import color_plan
+
+    pal, img, m = oranges(), lit_from_left(), grid_mesh()
+    plan = color_plan(img, pal, seed=0)
+    flat = plan.finished_index(m, img)
+    faceted = plan.finished_index(m, img, shading=True)
+    assert set(np.unique(flat)) <= set(np.unique(plan.face_index(m)))
+    c = m.vertices[m.faces].mean(axis=1)
+    square = (c[:, 0] > 12) & (c[:, 0] < 52) & (c[:, 1] > 12) & (c[:, 1] < 52)
+    assert len(np.unique(flat[square])) < len(np.unique(faceted[square]))

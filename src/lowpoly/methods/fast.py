@@ -4,8 +4,8 @@ wants detail, in the plan's colors with the same finishing as `alps`.
 The color plan (`lowpoly.plan`: subject, bold parts, palette colors chosen per part) weights the thinning's
 candidates (`--weight-mode scale`: importance × (1 + 4w), w half the subject mask and half the plan's
 density), so the mesh spends its faces on the subject and along the plan's boundaries while following the
-photo's own edges; each face then takes the plan's majority color, the background is calmed, stray islands
-merged and the subject shaded in facets (`Plan.finished_index`, as `alps` finishes its argmax result), and
+photo's own edges; each face then takes the plan's majority color, the background is calmed and stray
+islands merged (`Plan.finished_index`, as `alps` finishes its argmax result), and
 the outlines' wobbles are straightened (`lowpoly.optimize.straighten`, as `alps`). No optimizer runs: about
 a sixth of `alps`' time. Judged blind against `alps` on the gallery (20 pairs, 3 judges) it tied, 30 of 60
 (docs/alps.md, fifth round). Its triangles are thinning's, made fairer where

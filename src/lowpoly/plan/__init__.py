@@ -101,20 +101,25 @@ class Plan:
         hit = np.bincount(ids[ok], weights=inside[ok], minlength=mesh.n_faces)
         return hit > share * np.maximum(total, 1)
 
-    def finished_index(self, mesh, image: np.ndarray, index: np.ndarray | None = None) -> np.ndarray:
+    def finished_index(
+        self, mesh, image: np.ndarray, index: np.ndarray | None = None, shading: bool = False
+    ) -> np.ndarray:
         """(F,) the palette index of every face of `mesh` (over `image`, the plan's size) as the art shows it:
-        `index` (default `face_index`, the plan's majority) with the background calmed (`calm_background`),
-        stray islands merged (`merge_islands`), the subject shaded in facets (`shade`) and the islands that
-        shading left merged again; the kept features are never changed."""
+        `index` (default `face_index`, the plan's majority) with the background calmed (`calm_background`)
+        and stray islands merged (`merge_islands`); the kept features are never changed. With `shading`, the
+        subject is then shaded in facets (`shade`) and the islands that shading left merged again (judged
+        blind, the flat version won 40 of 60 verdicts: docs/alps.md, eighth round)."""
         from .islands import calm_background, merge_islands
         from .shade import shade
 
         idx = self.face_index(mesh) if index is None else index
         feat, subj = self.on_features(mesh), self.face_subject(mesh)
         idx = calm_background(mesh, idx, subj, keep=feat)
-        # islands merge on their own side of the silhouette: a handlebar's shaded facets join the scooter's
-        # colors, never the wall's, so thin parts of the subject keep their shape
+        # islands merge on their own side of the silhouette: a handlebar's facets join the scooter's colors,
+        # never the wall's, so thin parts of the subject keep their shape
         idx = merge_islands(mesh, idx, keep=feat, subject=subj)
+        if not shading:
+            return idx
         idx = shade(mesh, idx, image, self.palette.oklab, subj, keep=feat)
         return merge_islands(mesh, idx, keep=feat, subject=subj)
 

@@ -9,6 +9,10 @@ crosses the subject/background divide (a subject facet never takes a color the b
 way round), the background is shaded more sparingly than the subject (it stays calm), and kept features are
 left alone. One-face shades are then merged like any island (`merge_islands`), so tones come in facet groups.
 
+It is not part of the default finishing any more (`Plan.finished_index(..., shading=True)` asks for it): judged
+blind, the flat results won 40 of 60 verdicts against the shaded ones ("one clean shape", "muddy patches";
+docs/alps.md, eighth round).
+
 Examples
 --------
 >>> import numpy as np
