@@ -5,12 +5,12 @@ The color plan (`lowpoly.plan`: subject, bold parts, palette colors chosen per p
 candidates (`--weight-mode scale`: importance × (1 + 4w), w half the subject mask and half the plan's
 density), so the mesh spends its faces on the subject and along the plan's boundaries while following the
 photo's own edges; each face then takes the plan's majority color, the background is calmed and stray
-islands merged (`Plan.finished_index`, as `alps` finishes its argmax result), and
-the outlines' wobbles are straightened (`lowpoly.optimize.straighten`, as `alps`). No optimizer runs: about
-a sixth of `alps`' time. Judged blind against `alps` on the gallery (20 pairs, 3 judges) it tied, 30 of 60
-(docs/alps.md, fifth round). Its triangles are thinning's, made fairer where
-that changes no pixel (`lowpoly.optimize.polish`: mean fairness ~0.71 → ~0.82 on the gallery), without
-`alps`' fairness and smallest-angle guarantees (some angles under 10°).
+islands merged (`Plan.finished_index`, as `alps` finishes its argmax result), and the outlines' wobbles are
+straightened (`lowpoly.optimize.straighten`, as `alps`). No optimizer runs: about a fifth of `alps`' time.
+Judged blind against `alps` on the gallery (20 pairs, 3 judges) it tied, 30 of 60 (docs/alps.md, fifth
+round). Its triangles are thinning's, made fairer where that changes no pixel (`lowpoly.optimize.polish`:
+mean fairness ~0.71 → ~0.82 on the gallery), without `alps`' fairness and smallest-angle guarantees (some
+angles under 10°).
 
 Without a palette there is no plan, and `fast` is `thinning` with mean colors; with ``colors`` 'softmax'
 or 'mean' the faces keep thinning's own coloring.

@@ -86,7 +86,7 @@ def _score(V, F, min_angle):
 
 
 @njit(cache=True)
-def _collapse_gain(V, F, key, v, u, buf, floor):
+def _collapse_gain(V, F, v, u, buf, floor):
     """Fairness gained by collapsing v into u (the two freed faces count as lost), or -inf where not allowed:
     the two faces of edge (v, u) must be v's only faces with u, their far corners u's and v's only common
     neighbours (else the collapse folds the mesh), and every other face of v stays positive over the floor.
@@ -259,7 +259,7 @@ def _collapses(V, F, key, on_x, on_y, floor, budget, buf):
                 continue
             nbr[0], nbr[1], m = p, q, 2
         for j in range(m):
-            g = _collapse_gain(V, F, key, v, nbr[j], buf, floor)
+            g = _collapse_gain(V, F, v, nbr[j], buf, floor)
             if g > -np.inf and count < size:
                 out_v[count], out_u[count], out_g[count], out_c[count] = v, nbr[j], g, cut
                 count += 1

@@ -219,7 +219,7 @@ def color_plan(
     """
     from .assign import assign_colors
     from .regions import segment, smooth
-    from .subject import estimate_subject, refine_silhouette
+    from .subject import estimate_subject, refine_silhouette, working_size
 
     seed = check_seed(seed)
     detail = _detail(detail)
@@ -227,8 +227,7 @@ def color_plan(
         raise InputError("color_plan needs a Palette (lowpoly.color.palette.parse_palette)")
     h, w = image.shape[:2]
     prior = _user_subject(subject, w, h)
-    s = min(1.0, PLAN_SIZE / max(h, w))
-    sw, sh = max(8, int(round(w * s))), max(8, int(round(h * s)))
+    sw, sh = working_size(w, h, PLAN_SIZE)
     small = cv2.resize(image.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
     small_prior = None if prior is None else cv2.resize(prior, (sw, sh), interpolation=cv2.INTER_AREA)
     subj = estimate_subject(small, subject=small_prior, seed=seed)

@@ -97,10 +97,9 @@ def calm_background(
     ef = mesh.edge_faces
     a, b = ef[:, 0], np.maximum(ef[:, 1], 0)
     cross = (ef[:, 1] >= 0) & (subject[a] != subject[b])
+    # the subject and the background's faces along the silhouette: merge_islands keeps their pieces whole
     fixed = subject.copy()
-    fixed[a[cross]] = fixed[b[cross]] = (
-        True  # the background's faces along the silhouette (their pieces stay)
-    )
+    fixed[a[cross]] = fixed[b[cross]] = True
     if keep is not None:
         fixed |= keep
     return merge_islands(mesh, index, keep=fixed, most=BACKGROUND_ISLAND_FACES, subject=subject)

@@ -122,24 +122,40 @@ def boundary_saliency(image: np.ndarray, n_superpixels: int = 300, seed: int = 0
     return s[seg].astype(np.float32)
 
 
-def _grabcut(image: np.ndarray, saliency: np.ndarray, prior: np.ndarray | None, seed: int) -> np.ndarray:
+def working_size(w: int, h: int, size: int) -> tuple[int, int]:
+    """(width, height) of a copy whose longer side is at most `size` pixels (at least 8 each)."""
+    s = min(1.0, size / max(h, w))
+    return max(8, int(round(w * s))), max(8, int(round(h * s)))
+
+
+def _impose(gc: np.ndarray, prior: np.ndarray | None) -> None:
+    """The user's mask over a GrabCut label image, in place: white and black are sure, gray is left open."""
+    if prior is not None:
+        gc[prior >= 0.75] = cv2.GC_FGD
+        gc[prior <= 0.25] = cv2.GC_BGD
+
+
+def _cut(image: np.ndarray, gc: np.ndarray, passes: int, seed: int) -> np.ndarray:
+    """GrabCut of an sRGB float image from the label image `gc` (seeded): the subject as (H, W) bool."""
     u8 = (np.clip(image, 0, 1) * 255).astype(np.uint8)
+    cv2.setRNGSeed(int(seed))
+    bgd, fgd = np.zeros((1, 65)), np.zeros((1, 65))
+    cv2.grabCut(u8[..., ::-1].copy(), gc, None, bgd, fgd, passes, cv2.GC_INIT_WITH_MASK)
+    return (gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)
+
+
+def _grabcut(image: np.ndarray, saliency: np.ndarray, prior: np.ndarray | None, seed: int) -> np.ndarray:
     gc = np.full(saliency.shape, cv2.GC_PR_BGD, np.uint8)
     gc[saliency > 0.5] = cv2.GC_PR_FGD
     gc[saliency < 0.1] = cv2.GC_BGD
     gc[saliency > 0.9] = cv2.GC_FGD
-    if prior is not None:  # the user's mask: white and black are sure, gray is left to the estimate
-        gc[prior >= 0.75] = cv2.GC_FGD
-        gc[prior <= 0.25] = cv2.GC_BGD
+    _impose(gc, prior)
     if (
         not ((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)).any()
         or not ((gc == cv2.GC_BGD) | (gc == cv2.GC_PR_BGD)).any()
     ):
         return gc == cv2.GC_FGD if prior is not None else saliency > 0.5
-    cv2.setRNGSeed(int(seed))
-    bgd, fgd = np.zeros((1, 65)), np.zeros((1, 65))
-    cv2.grabCut(u8[..., ::-1].copy(), gc, None, bgd, fgd, 4, cv2.GC_INIT_WITH_MASK)
-    return (gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)
+    return _cut(image, gc, 4, seed)
 
 
 def _clean(mask: np.ndarray, min_fraction: float = 0.01) -> np.ndarray:
@@ -167,9 +183,7 @@ def refine_silhouette(
     out (ears, a beak's tip, handlebars). GrabCut, seeded with the coarse mask shrunk (sure subject) and grown
     (sure background) by `BAND` of the image, decides the band between by color at the finer scale. Returns
     (H', W') bool at the working size (the image's, when it is at most `size`)."""
-    h, w = image.shape[:2]
-    s = min(1.0, size / max(h, w))
-    sw, sh = max(8, int(round(w * s))), max(8, int(round(h * s)))
+    sw, sh = working_size(image.shape[1], image.shape[0], size)
     img = cv2.resize(image.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
     m = cv2.resize(mask.astype(np.uint8), (sw, sh), interpolation=cv2.INTER_NEAREST)
     if not m.any() or m.all():
@@ -180,16 +194,10 @@ def refine_silhouette(
     gc[cv2.erode(m, disc) > 0] = cv2.GC_FGD
     gc[cv2.dilate(m, disc) == 0] = cv2.GC_BGD
     if prior is not None:
-        p = cv2.resize(np.asarray(prior, np.float32), (sw, sh), interpolation=cv2.INTER_NEAREST)
-        gc[p >= 0.75] = cv2.GC_FGD
-        gc[p <= 0.25] = cv2.GC_BGD
+        _impose(gc, cv2.resize(np.asarray(prior, np.float32), (sw, sh), interpolation=cv2.INTER_NEAREST))
     if not (gc == cv2.GC_FGD).any() or not (gc == cv2.GC_BGD).any():
         return m.astype(bool)
-    u8 = (np.clip(img, 0, 1) * 255).astype(np.uint8)
-    cv2.setRNGSeed(int(seed))
-    bgd, fgd = np.zeros((1, 65)), np.zeros((1, 65))
-    cv2.grabCut(u8[..., ::-1].copy(), gc, None, bgd, fgd, 3, cv2.GC_INIT_WITH_MASK)
-    out = (gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)
+    out = _cut(img, gc, 3, seed)
     # the silhouette moves, but no hole opens inside the figure (a dark eye patch like a dark background):
     # what left the subject stays out only where it joins the background
     _, comp = cv2.connectedComponents((~out).astype(np.uint8), connectivity=4)
@@ -204,8 +212,7 @@ def estimate_subject(
 
     Works on a copy whose longer side is `size` pixels and returns maps at the image's size."""
     h, w = image.shape[:2]
-    s = min(1.0, size / max(h, w))
-    sw, sh = max(8, int(round(w * s))), max(8, int(round(h * s)))
+    sw, sh = working_size(w, h, size)
     small = cv2.resize(image.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
     small = cv2.bilateralFilter(small, 7, 0.1, 5)
     sal = boundary_saliency(small, seed=seed)
